@@ -1,0 +1,80 @@
+//! The interface between a simulator and a model: a model is a set of straight-line
+//! [`Block`]s over flat `f64` slices, implemented alike by the code that
+//! `aftc_macros::controller!` generates and by the interpreter of `aftc_core::program`.
+
+/// One straight-line program of a model. Each block reads the robot's parameters and an
+/// input slice, and writes an output slice; the names and order of both are fixed by the
+/// spec (see `aftc_core::program::Program::layout`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Block {
+    /// The reference robot 0: `[t]` → its exported signals (pose, speeds).
+    Reference,
+    /// The fault schedule: `[t, regime]` → the fault channels (ρ, ζ of every actuator).
+    Faults,
+    /// What the controller measures: `[t, leader exports, plant states]` → measurements.
+    Measure,
+    /// The controller: `[t, measurements, controller states]` →
+    /// `[outputs, controller state rates, controller signals]`.
+    Controller,
+    /// The controller's initial state: `[t, measurements]` → controller states.
+    ControllerInit,
+    /// The plant: `[t, leader exports, plant states, controller outputs, fault channels]` →
+    /// `[plant state rates, exported signals, plant signals]`.
+    Plant,
+    /// The plant's initial state: `[]` → plant states.
+    PlantInit,
+}
+
+impl Block {
+    /// Every block, in evaluation order of one integrator stage.
+    pub const ALL: [Block; 7] = [
+        Block::Reference,
+        Block::Faults,
+        Block::Measure,
+        Block::Controller,
+        Block::ControllerInit,
+        Block::Plant,
+        Block::PlantInit,
+    ];
+
+    /// The block's name in snake case, as used for the generated function.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Block::Reference => "reference",
+            Block::Faults => "faults",
+            Block::Measure => "measure",
+            Block::Controller => "controller",
+            Block::ControllerInit => "controller_init",
+            Block::Plant => "plant",
+            Block::PlantInit => "plant_init",
+        }
+    }
+}
+
+/// A slice of the wrong length was passed to [`Model::eval`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SizeError {
+    /// The block that was called.
+    pub block: Block,
+    /// Which slice: `"params"`, `"inputs"` or `"outputs"`.
+    pub slice: &'static str,
+    /// The length the block needs.
+    pub expected: usize,
+    /// The length it was given.
+    pub found: usize,
+}
+
+/// A model the simulator can drive: generated code or the interpreter.
+pub trait Model {
+    /// A fingerprint of the layout (names and order of every block's parameters, inputs and
+    /// outputs); equal fingerprints mean the slices of one model fit the other.
+    fn fingerprint(&self) -> u64;
+
+    /// Evaluates `block` for one robot with parameters `params`, writing `out`.
+    ///
+    /// # Errors
+    /// [`SizeError`] when a slice does not have the block's length.
+    fn eval(&self, block: Block, params: &[f64], inputs: &[f64], out: &mut [f64])
+    -> Result<(), SizeError>;
+}

@@ -1,0 +1,395 @@
+//! The spec language: a TOML file that states a controller, its plant and its scenario
+//! the way a paper does, every formula beside its equation number.
+//!
+//! Sections (see `specs/li2023.toml` for the full example):
+//!
+//! | section | holds |
+//! | --- | --- |
+//! | `[meta]` | `name` (a Rust identifier: the generated module), `title`, `source` |
+//! | `[formation]` | `followers = [1, 2, …]`, `follows = { 1 = 0, … }` (0 is the reference robot) |
+//! | `[params]` | parameters the controller knows: number, formula of earlier parameters, or one value per follower (array) |
+//! | `[functions]` | user functions `{ args = [...], body = "…" }`, differentiable |
+//! | `[reference]` | robot 0's exported signals as formulas of `t` |
+//! | `[plant]` | `leader = { x_j = "x", … }`, `[plant.params]` (unknown to the controller), `[plant.signals]`, `[plant.states]` |
+//! | `[faults]` | `channels` with healthy values and ranges, `windows` with their values, `period` |
+//! | `[controller]` | `measures = [...]`, `[controller.signals]`, `[controller.states]`, `[controller.fuzzy]`, `[controller.outputs]` |
+//! | `[modes]` | named parameter overrides (e.g. the traditional-FTC baseline) |
+//! | `[requires]` | named conditions on parameter values (`0 < l_min < l_max`), checked at load |
+//! | `[[claims]]` | inequalities of the stability proof, with their domains (for the verifier) |
+//!
+//! A signal is `name = "formula"` or `{ body = "…", eq = "17", domain = "(lo, hi)", bound = "(lo, hi)" }`:
+//! `domain` is where the formulas using it are defined (leaving it stops a simulation),
+//! `bound` a constraint that is monitored and reported. A state is
+//! `{ init = "…", rate = "…", eq = "…" }`.
+
+mod doc;
+mod error;
+mod load;
+mod scope;
+
+pub use doc::Formula;
+pub use error::{Source, SpecError, distance, suggest};
+pub use scope::Kind;
+
+use crate::expr::{Graph, Id, Sym, ast::Rel};
+use core::ops::Range;
+
+/// The paper's spec (Li, Dong, Li, Tong 2023), embedded: the default of every command.
+pub const LI2023: &str = include_str!("../../specs/li2023.toml");
+
+/// A loaded, validated spec.
+#[derive(Clone, Debug)]
+pub struct Spec {
+    /// `meta.name`: a Rust identifier, the name of the generated module.
+    pub name: String,
+    /// `meta.title`.
+    pub title: String,
+    /// The file it came from.
+    pub source: Source,
+    /// Every formula of the spec, lowered.
+    pub graph: Graph,
+    /// Robot numbers of the followers, in simulation order (leaders before followers).
+    pub followers: Vec<u32>,
+    /// The leader of each follower (same order as `followers`; 0 is the reference).
+    pub leaders: Vec<u32>,
+    /// Parameters in definition order (controller-known first, then plant).
+    pub params: Vec<Param>,
+    /// The reference robot's exported signals, formulas of `t`.
+    pub reference: Vec<Def>,
+    /// Leader inputs of the plant: the follower's local name and the leader's name.
+    pub leader_inputs: Vec<(Sym, String)>,
+    /// Names a robot exports to its followers (the remote names of `leader_inputs`).
+    pub exports: Vec<String>,
+    /// The plant: states and signals (no outputs).
+    pub plant: Part,
+    /// The controller: states, signals and outputs (actuator signals).
+    pub controller: Part,
+    /// The plant quantities the controller measures.
+    pub measures: Vec<Sym>,
+    /// The fault schedule.
+    pub faults: Faults,
+    /// Named parameter overrides.
+    pub modes: Vec<Mode>,
+    /// Conditions on parameter values (checked at load for every follower).
+    pub requires: Vec<Require>,
+    /// Claims of the stability proof.
+    pub claims: Vec<Claim>,
+    /// The symbol of time `t`.
+    pub t: Sym,
+}
+
+/// A named formula: a signal, an output, or a reference export.
+#[derive(Clone, Debug)]
+pub struct Def {
+    /// Its name.
+    pub name: String,
+    /// Its symbol.
+    pub sym: Sym,
+    /// Its lowered formula.
+    pub expr: Id,
+    /// The paper's equation number, if given.
+    pub eq: Option<String>,
+    /// The formula as written.
+    pub formula: String,
+    /// The byte range of its definition in the file.
+    pub span: Range<usize>,
+    /// Where formulas using it are defined; leaving it stops a simulation.
+    pub domain: Option<Bound>,
+    /// A constraint on it that is monitored and reported.
+    pub bound: Option<Bound>,
+}
+
+/// An ODE state: its rate is a [`Def`] named after the state; `init` its initial value.
+#[derive(Clone, Debug)]
+pub struct State {
+    /// Name, symbol, rate formula (`def.expr` is the rate), equation number.
+    pub def: Def,
+    /// The initial value (may use other states' initial values and signals).
+    pub init: Id,
+    /// The initial value's formula as written.
+    pub init_formula: String,
+}
+
+/// An interval `(lo, hi]` whose ends are formulas.
+#[derive(Clone, Debug)]
+pub struct Bound {
+    /// Lower end.
+    pub lo: Id,
+    /// Upper end.
+    pub hi: Id,
+    /// Whether `lo` is excluded.
+    pub lo_open: bool,
+    /// Whether `hi` is excluded.
+    pub hi_open: bool,
+    /// As written.
+    pub text: String,
+}
+
+/// States, signals (in dependency order) and outputs of the plant or the controller.
+#[derive(Clone, Debug, Default)]
+pub struct Part {
+    /// ODE states.
+    pub states: Vec<State>,
+    /// Signals, each after the signals it uses.
+    pub signals: Vec<Def>,
+    /// Outputs (actuator signals of the controller; none for the plant).
+    pub outputs: Vec<Def>,
+}
+
+/// A parameter: one formula per follower (a number is a formula too).
+#[derive(Clone, Debug)]
+pub struct Param {
+    /// Its name.
+    pub name: String,
+    /// Its symbol.
+    pub sym: Sym,
+    /// One formula per follower, over earlier parameters.
+    pub values: Vec<Id>,
+    /// Whether it belongs to the plant (unknown to the controller).
+    pub plant: bool,
+    /// The paper's equation number, if given.
+    pub eq: Option<String>,
+    /// Its unit, if given.
+    pub unit: Option<String>,
+    /// As written.
+    pub formula: String,
+    /// The byte range of its definition.
+    pub span: Range<usize>,
+}
+
+/// A fault channel: a plant input that faults change (e.g. `rho_v`).
+#[derive(Clone, Debug)]
+pub struct Channel {
+    /// Its name.
+    pub name: String,
+    /// Its symbol.
+    pub sym: Sym,
+    /// Its value while no fault window is active.
+    pub healthy: Id,
+    /// The range its values must stay in, checked at load.
+    pub within: Option<Bound>,
+    /// Its byte range in the file.
+    pub span: Range<usize>,
+}
+
+/// A fault window: from `from` to `to` seconds (repeating every `period` after `from`
+/// when the schedule has a period), the channels take these values.
+#[derive(Clone, Debug)]
+pub struct Window {
+    /// Its name (e.g. "fault k = 2q+1").
+    pub name: String,
+    /// Start, seconds.
+    pub from: f64,
+    /// End (excluded), seconds.
+    pub to: f64,
+    /// One formula of `t` per channel (the healthy value where the window sets none).
+    pub values: Vec<Id>,
+    /// Its byte range in the file.
+    pub span: Range<usize>,
+}
+
+/// The fault schedule, (4)–(5) in the paper: regime 0 is healthy, regime `k` is window `k-1`.
+#[derive(Clone, Debug, Default)]
+pub struct Faults {
+    /// Equation number.
+    pub eq: Option<String>,
+    /// The channels.
+    pub channels: Vec<Channel>,
+    /// The windows.
+    pub windows: Vec<Window>,
+    /// The schedule repeats with this period (seconds), if given.
+    pub period: Option<f64>,
+}
+
+impl Faults {
+    /// The active regime at time `t` (0: healthy; `k`: window `k-1`).
+    #[must_use]
+    pub fn regime(&self, t: f64) -> usize {
+        self.windows
+            .iter()
+            .position(|w| self.active(w, t))
+            .map_or(0, |i| i + 1)
+    }
+
+    fn active(&self, w: &Window, t: f64) -> bool {
+        if t < w.from {
+            return false;
+        }
+        let local = match self.period {
+            Some(p) if p > 0.0 => (t - w.from) % p,
+            _ => t - w.from,
+        };
+        local < w.to - w.from
+    }
+
+    /// The times in `[0, t_end]` at which the regime changes, in order.
+    #[must_use]
+    pub fn switch_times(&self, t_end: f64) -> Vec<f64> {
+        let mut times = Vec::new();
+        for w in &self.windows {
+            let mut k = 0.0;
+            loop {
+                let shift = self.period.map_or(0.0, |p| k * p);
+                let (a, b) = (w.from + shift, w.to + shift);
+                if a > t_end {
+                    break;
+                }
+                times.push(a);
+                if b <= t_end {
+                    times.push(b);
+                }
+                if self.period.is_none_or(|p| p <= 0.0) {
+                    break;
+                }
+                k += 1.0;
+            }
+        }
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+        times
+    }
+}
+
+/// A named set of parameter overrides.
+#[derive(Clone, Debug)]
+pub struct Mode {
+    /// Its name.
+    pub name: String,
+    /// (parameter index, value) pairs.
+    pub overrides: Vec<(usize, f64)>,
+}
+
+/// A condition on parameter values (one link of a chain such as `0 < a < b`).
+#[derive(Clone, Debug)]
+pub struct Require {
+    /// Its name (the key in `[requires]`).
+    pub name: String,
+    /// Left-hand side.
+    pub lhs: Id,
+    /// Comparison.
+    pub rel: Rel,
+    /// Right-hand side.
+    pub rhs: Id,
+    /// As written.
+    pub text: String,
+    /// Its byte range.
+    pub span: Range<usize>,
+}
+
+/// What a claim's author expects the verifier to find.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Expect {
+    /// The claim holds (a test fails unless it is certified, or sampled where allowed).
+    Holds,
+    /// The claim fails (a test fails unless a counterexample is found).
+    Fails,
+    /// No expectation: report only.
+    Unknown,
+}
+
+/// An inequality `lhs rel rhs` over a domain, from the spec's `[[claims]]`.
+#[derive(Clone, Debug)]
+pub struct Claim {
+    /// The paper's equation number (or a name).
+    pub eq: String,
+    /// A short name.
+    pub name: String,
+    /// The expectation.
+    pub expect: Expect,
+    /// Whether `sampled` is enough for `expect = "holds"`.
+    pub sampled_is_enough: bool,
+    /// Left-hand side.
+    pub lhs: Id,
+    /// Comparison (`<=`, `<`, `>=`, `>`).
+    pub rel: Rel,
+    /// Right-hand side.
+    pub rhs: Id,
+    /// The variables and their ranges, in order.
+    pub domain: Vec<(Sym, Bound)>,
+    /// Further assumptions relating the variables (`abs(vj) <= vbar`).
+    pub assume: Vec<(Id, Rel, Id)>,
+    /// The statement as written (`lhs rel rhs`).
+    pub text: String,
+    /// A note (e.g. how the claim is read).
+    pub note: String,
+    /// Its byte range.
+    pub span: Range<usize>,
+}
+
+/// Parameter values of every follower, after modes and overrides.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamTable {
+    /// `values[f][p]`: parameter `p` of follower `f` (order of `Spec::params`).
+    pub values: Vec<Vec<f64>>,
+}
+
+/// A `--set`/mode override that does not fit the spec.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum OverrideError {
+    /// No parameter of that name.
+    #[error("`--set {name}=…`: no parameter `{name}`{hint}")]
+    UnknownParam {
+        /// The name given.
+        name: String,
+        /// A suggestion.
+        hint: String,
+    },
+    /// No mode of that name.
+    #[error("no mode `{name}`; the spec has: {known}")]
+    UnknownMode {
+        /// The name given.
+        name: String,
+        /// The modes the spec has.
+        known: String,
+    },
+    /// A requirement fails after the override.
+    #[error("{0}")]
+    Requirement(String),
+}
+
+impl Spec {
+    /// Loads and validates a spec from its text; `file` names it in errors.
+    ///
+    /// # Errors
+    /// The first [`SpecError`] found, located in the file.
+    pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
+        load::load(Source { file: file.to_string(), text: text.to_string() })
+    }
+
+    /// The embedded paper spec, [`LI2023`].
+    ///
+    /// # Errors
+    /// Only if the embedded file is broken (a test guards against that).
+    pub fn default_spec() -> Result<Spec, SpecError> {
+        Spec::parse(LI2023, "li2023.toml")
+    }
+
+    /// Reads and loads a spec file.
+    ///
+    /// # Errors
+    /// When the file cannot be read (reported at 1:1) or does not load.
+    pub fn from_file(path: &std::path::Path) -> Result<Spec, SpecError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SpecError {
+            file: file.clone(),
+            line: 1,
+            col: 1,
+            field: "(file)".into(),
+            message: format!("cannot read: {e}"),
+            span: 0..0,
+        })?;
+        Spec::parse(&text, &file)
+    }
+
+    /// The index of the parameter `name`.
+    #[must_use]
+    pub fn param_index(&self, name: &str) -> Option<usize> {
+        self.params.iter().position(|p| p.name == name)
+    }
+
+    /// The index of follower robot `robot` in `followers`.
+    #[must_use]
+    pub fn follower_index(&self, robot: u32) -> Option<usize> {
+        self.followers.iter().position(|&r| r == robot)
+    }
+}

@@ -1,0 +1,1 @@
+//! interval (work in progress)

@@ -1,0 +1,9 @@
+//! aftc's verifier: claims of a stability proof, certificates on clarabel with an
+//! independent a-posteriori check, interval branch-and-bound, and a falsifier.
+
+pub mod check;
+pub mod interval;
+pub mod poly;
+pub mod report;
+pub mod sample;
+pub mod sos;

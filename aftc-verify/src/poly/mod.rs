@@ -1,0 +1,1 @@
+//! poly (work in progress)
