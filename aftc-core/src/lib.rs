@@ -18,6 +18,10 @@
 pub mod rt;
 #[cfg(feature = "std")]
 pub mod spec;
+#[cfg(feature = "std")]
+pub mod program;
+#[cfg(feature = "std")]
+pub mod codegen;
 
 #[cfg(feature = "std")]
 pub mod diff;

@@ -1,1 +1,54 @@
-//! macros
+//! # aftc-macros
+//!
+//! Thin procedural macros over `aftc_core`: they read a spec file, call the library's
+//! code generator, and turn the library's located errors into compile errors.
+//!
+//! - `controller!("specs/my.toml")` expands into a module named after the spec's
+//!   `meta.name` with the generated controller, plant and parameters (see
+//!   `aftc_core::codegen`). The path is relative to the calling crate's
+//!   `CARGO_MANIFEST_DIR`; the expansion includes the file with `include_bytes!`, so
+//!   editing the spec rebuilds the crate.
+//!
+//! ```ignore
+//! aftc_macros::controller!("specs/li2023.toml");
+//! let p = li2023::PARAMS[0];
+//! assert_eq!(li2023::barrier(0.0, p.s_hi_l, p.s_lo_l), 0.0);
+//! ```
+
+use proc_macro::TokenStream;
+use proc_macro2::Span;
+use std::path::PathBuf;
+use syn::LitStr;
+
+/// The spec file a macro names, resolved against the calling crate's manifest directory.
+fn spec_path(lit: &LitStr) -> PathBuf {
+    let dir = std::env::var("CARGO_MANIFEST_DIR").unwrap_or_else(|_| ".".into());
+    PathBuf::from(dir).join(lit.value())
+}
+
+/// Loads the spec a macro names; a failure is a compile error at the literal.
+fn load(lit: &LitStr) -> Result<(aftc_core::spec::Spec, PathBuf), syn::Error> {
+    let path = spec_path(lit);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| syn::Error::new(lit.span(), format!("cannot read spec file `{}`: {e}", path.display())))?;
+    let spec = aftc_core::spec::Spec::parse(&text, &lit.value())
+        .map_err(|e| syn::Error::new(lit.span(), format!("error in spec {e}")))?;
+    Ok((spec, path))
+}
+
+fn expand_controller(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> {
+    let (spec, path) = load(lit)?;
+    let module = aftc_core::codegen::generate(&spec).map_err(|e| syn::Error::new(lit.span(), e.to_string()))?;
+    let abs = LitStr::new(&path.display().to_string(), Span::call_site());
+    Ok(quote::quote! {
+        const _: &[u8] = include_bytes!(#abs);
+        #module
+    })
+}
+
+/// Expands a spec file into a module of generated Rust (see the crate docs).
+#[proc_macro]
+pub fn controller(input: TokenStream) -> TokenStream {
+    let lit = syn::parse_macro_input!(input as LitStr);
+    expand_controller(&lit).unwrap_or_else(syn::Error::into_compile_error).into()
+}

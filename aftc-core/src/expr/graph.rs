@@ -565,15 +565,7 @@ impl Graph {
     }
 }
 
-/// The branch a [`Node::Select`] takes for the index value `k` (clamped to the branches).
-#[must_use]
-pub fn select_index(k: f64, n: usize) -> usize {
-    if k.is_nan() || k <= 0.0 {
-        0
-    } else {
-        (k as usize).min(n.saturating_sub(1))
-    }
-}
+pub use crate::rt::select_index;
 
 #[cfg(test)]
 mod tests {

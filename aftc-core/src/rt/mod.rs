@@ -6,7 +6,7 @@
 //! particular [`min`] and [`max`] propagate NaN instead of hiding it).
 
 mod model;
-pub use model::{Block, Model};
+pub use model::{Block, Model, SizeError};
 
 macro_rules! unary {
     ($($(#[$doc:meta])* $name:ident => $libm:ident;)*) => {$(
@@ -121,6 +121,18 @@ pub fn min(a: f64, b: f64) -> f64 {
 #[must_use]
 pub fn max(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() { f64::NAN } else if a > b { a } else { b }
+}
+
+/// The branch a piecewise selection by an index value takes (e.g. the active fault
+/// regime): `floor(k)` clamped to `0..n`; NaN and negative values take branch 0.
+#[inline]
+#[must_use]
+pub fn select_index(k: f64, n: usize) -> usize {
+    if k.is_nan() || k <= 0.0 {
+        0
+    } else {
+        (k as usize).min(n.saturating_sub(1))
+    }
 }
 
 #[cfg(test)]

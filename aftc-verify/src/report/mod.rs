@@ -1,1 +1,2 @@
-//! report (work in progress)
+//! Reports built from simulation results: publication figures and more.
+pub mod plot;

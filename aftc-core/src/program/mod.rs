@@ -1,0 +1,300 @@
+//! A spec lowered into straight-line programs, one per [`Block`]: each block's inputs and
+//! outputs by name, and a schedule of nodes in evaluation order. Code generation prints the
+//! schedule as Rust; [`Interp`] runs it. Both evaluate the same nodes in the same order, so
+//! they agree to the last bit where the elementary functions do.
+//!
+//! ```
+//! use aftc_core::{program::Program, rt::Block, spec::Spec};
+//! let spec = Spec::default_spec().unwrap();
+//! let prog = Program::new(&spec).unwrap();
+//! let ctrl = prog.block(Block::Controller);
+//! assert_eq!(ctrl.outputs[0].name, "tau_v");
+//! ```
+
+mod interp;
+mod schedule;
+
+pub use interp::Interp;
+pub use schedule::{Op, Schedule, Step};
+
+use crate::expr::{FnId, Graph, Id, Sym};
+use crate::rt::Block;
+use crate::spec::{Def, Spec};
+use std::collections::HashMap;
+
+/// What an output of a block is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Role {
+    /// A signal a robot exports to its followers (or the reference's pose and speeds).
+    Export,
+    /// A fault channel's value.
+    Channel,
+    /// A measured quantity.
+    Measure,
+    /// An actuator signal.
+    Output,
+    /// The rate of an ODE state (named after the state).
+    Rate,
+    /// An ODE state's initial value (named after the state).
+    Init,
+    /// A signal, for traces.
+    Signal,
+    /// The lower end of a signal's domain (named after the signal).
+    DomainLo,
+    /// The upper end of a signal's domain.
+    DomainHi,
+    /// The lower end of a signal's bound (a monitored constraint).
+    BoundLo,
+    /// The upper end of a signal's bound.
+    BoundHi,
+}
+
+impl Role {
+    /// The field name of an output with this role in generated code.
+    #[must_use]
+    pub fn field(self, name: &str) -> String {
+        match self {
+            Role::Rate => format!("d_{name}"),
+            Role::DomainLo => format!("{name}_domain_lo"),
+            Role::DomainHi => format!("{name}_domain_hi"),
+            Role::BoundLo => format!("{name}_bound_lo"),
+            Role::BoundHi => format!("{name}_bound_hi"),
+            _ => name.to_string(),
+        }
+    }
+}
+
+/// A named output of a block.
+#[derive(Clone, Debug)]
+pub struct Output {
+    /// Its name (the state's name for rates and inits, the signal's for bounds).
+    pub name: String,
+    /// What it is.
+    pub role: Role,
+    /// Its formula.
+    pub expr: Id,
+    /// The paper's equation number.
+    pub eq: Option<String>,
+    /// The formula as written.
+    pub formula: String,
+}
+
+/// One block: inputs, outputs and the schedule that computes them.
+#[derive(Clone, Debug)]
+pub struct BlockProgram {
+    /// Which block.
+    pub block: Block,
+    /// Input names, in slice order.
+    pub inputs: Vec<Sym>,
+    /// Outputs, in slice order.
+    pub outputs: Vec<Output>,
+    /// The straight-line program.
+    pub schedule: Schedule,
+}
+
+/// A scheduling error: a formula needs a value its block does not have, or definitions
+/// refer to each other in a cycle.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the {block} block cannot compute `{output}`: {message}")]
+pub struct ProgramError {
+    /// The block's name.
+    pub block: &'static str,
+    /// The output being computed.
+    pub output: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// A spec lowered into blocks, plus the user functions they call.
+#[derive(Clone, Debug)]
+pub struct Program {
+    /// The expressions (the spec's graph, extended by derivatives made while lowering).
+    pub graph: Graph,
+    /// Parameter symbols, in slice order.
+    pub params: Vec<Sym>,
+    /// The blocks, in [`Block::ALL`] order.
+    pub blocks: Vec<BlockProgram>,
+    /// Schedules of user function bodies (arguments are the inputs).
+    pub functions: HashMap<FnId, Schedule>,
+}
+
+fn out(d: &Def, role: Role) -> Output {
+    Output { name: d.name.clone(), role, expr: d.expr, eq: d.eq.clone(), formula: d.formula.clone() }
+}
+
+/// Outputs for the domains and bounds of `defs`.
+fn bound_outputs(defs: &[Def]) -> Vec<Output> {
+    let mut v = Vec::new();
+    for d in defs {
+        let pairs = [(&d.domain, Role::DomainLo, Role::DomainHi), (&d.bound, Role::BoundLo, Role::BoundHi)];
+        for (b, lo, hi) in pairs {
+            let Some(b) = b else { continue };
+            let f = format!("{} in {}", d.name, b.text);
+            v.push(Output { name: d.name.clone(), role: lo, expr: b.lo, eq: d.eq.clone(), formula: f.clone() });
+            v.push(Output { name: d.name.clone(), role: hi, expr: b.hi, eq: d.eq.clone(), formula: f });
+        }
+    }
+    v
+}
+
+impl Program {
+    /// Lowers `spec` into its blocks.
+    ///
+    /// # Errors
+    /// [`ProgramError`] when a block's output needs a value the block does not have (e.g. a
+    /// measured signal that depends on the actuator signals).
+    pub fn new(spec: &Spec) -> Result<Program, ProgramError> {
+        let mut p = Program {
+            graph: spec.graph.clone(),
+            params: spec.params.iter().map(|p| p.sym).collect(),
+            blocks: Vec::new(),
+            functions: HashMap::new(),
+        };
+        for b in Block::ALL {
+            let (inputs, outputs, defs) = block_parts(spec, &mut p.graph, b);
+            let schedule = Schedule::new(&p.graph, b.name(), &p.params, &inputs, &outputs, &defs)?;
+            p.blocks.push(BlockProgram { block: b, inputs, outputs, schedule });
+        }
+        p.schedule_functions()?;
+        Ok(p)
+    }
+
+    fn schedule_functions(&mut self) -> Result<(), ProgramError> {
+        let mut todo: Vec<FnId> = self.blocks.iter().flat_map(|b| b.schedule.calls()).collect();
+        while let Some(f) = todo.pop() {
+            if self.functions.contains_key(&f) {
+                continue;
+            }
+            let func = self.graph.function(f).clone();
+            let o = Output { name: func.name.clone(), role: Role::Signal, expr: func.body, eq: func.eq, formula: func.source };
+            let s = Schedule::new(&self.graph, "function", &[], &func.args, &[o], &HashMap::new())?;
+            todo.extend(s.calls());
+            self.functions.insert(f, s);
+        }
+        Ok(())
+    }
+
+    /// The program of block `b`.
+    #[must_use]
+    pub fn block(&self, b: Block) -> &BlockProgram {
+        &self.blocks[Block::ALL.iter().position(|&x| x == b).unwrap_or(0)]
+    }
+
+    /// A fingerprint of the layout: parameter names and every block's input and output
+    /// names and roles, in order (FNV-1a).
+    #[must_use]
+    pub fn fingerprint(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |s: &str| {
+            for byte in s.bytes().chain(std::iter::once(0xff)) {
+                h ^= u64::from(byte);
+                h = h.wrapping_mul(0x100_0000_01b3);
+            }
+        };
+        for &s in &self.params {
+            eat(self.graph.name(s));
+        }
+        for b in &self.blocks {
+            eat(b.block.name());
+            for &s in &b.inputs {
+                eat(self.graph.name(s));
+            }
+            for o in &b.outputs {
+                eat(&format!("{}:{:?}", o.name, o.role));
+            }
+        }
+        h
+    }
+
+    /// The index of output `name` with `role` in block `b`.
+    #[must_use]
+    pub fn output_index(&self, b: Block, name: &str, role: Role) -> Option<usize> {
+        self.block(b).outputs.iter().position(|o| o.name == name && o.role == role)
+    }
+
+    /// The index of input `name` of block `b`.
+    #[must_use]
+    pub fn input_index(&self, b: Block, name: &str) -> Option<usize> {
+        self.block(b).inputs.iter().position(|&s| self.graph.name(s) == name)
+    }
+}
+
+type Parts = (Vec<Sym>, Vec<Output>, HashMap<Sym, Id>);
+
+fn defs_of<'a>(defs: impl Iterator<Item = &'a Def>) -> HashMap<Sym, Id> {
+    defs.map(|d| (d.sym, d.expr)).collect()
+}
+
+/// An output that reads the named value `d` (a signal through its definition, or a state).
+fn named(g: &mut Graph, d: &Def, role: Role) -> Output {
+    Output { expr: g.var_sym(d.sym), formula: d.name.clone(), ..out(d, role) }
+}
+
+/// The fault channels' values: `select(regime, healthy, window 1, window 2, …)`.
+fn channel_outputs(spec: &Spec, g: &mut Graph, regime: Sym) -> Vec<Output> {
+    let k = g.var_sym(regime);
+    let f = &spec.faults;
+    f.channels
+        .iter()
+        .enumerate()
+        .map(|(c, ch)| {
+            let branches: Vec<Id> = std::iter::once(ch.healthy).chain(f.windows.iter().map(|w| w.values[c])).collect();
+            let expr = g.select(k, &branches);
+            Output { name: ch.name.clone(), role: Role::Channel, expr, eq: f.eq.clone(), formula: format!("{} by fault regime", ch.name) }
+        })
+        .collect()
+}
+
+/// Inputs, outputs and visible definitions of block `b`.
+fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
+    let (plant, ctrl) = (&spec.plant, &spec.controller);
+    let syms = |defs: &mut dyn Iterator<Item = &Def>| defs.map(|d| d.sym).collect::<Vec<Sym>>();
+    let leader: Vec<Sym> = spec.leader_inputs.iter().map(|(s, _)| *s).collect();
+    let pstates = syms(&mut plant.states.iter().map(|s| &s.def));
+    let cstates = syms(&mut ctrl.states.iter().map(|s| &s.def));
+    let outs = syms(&mut ctrl.outputs.iter());
+    let chans: Vec<Sym> = spec.faults.channels.iter().map(|c| c.sym).collect();
+    let t = vec![spec.t];
+    let plant_defs = || defs_of(plant.signals.iter());
+    let ctrl_defs = || defs_of(ctrl.signals.iter().chain(ctrl.outputs.iter()));
+    let plant_named = |s: Sym| plant.signals.iter().chain(plant.states.iter().map(|x| &x.def)).find(|d| d.sym == s);
+    let inits = |states: &[crate::spec::State]| -> Vec<Output> {
+        states.iter().map(|s| Output { expr: s.init, formula: s.init_formula.clone(), ..out(&s.def, Role::Init) }).collect()
+    };
+    let with_inits = |mut defs: HashMap<Sym, Id>, states: &[crate::spec::State]| {
+        defs.extend(states.iter().map(|s| (s.def.sym, s.init)));
+        defs
+    };
+    match b {
+        Block::Reference => {
+            let o = spec.exports.iter().filter_map(|e| spec.reference.iter().find(|d| &d.name == e)).map(|d| out(d, Role::Export)).collect();
+            (t, o, HashMap::new())
+        }
+        Block::Faults => {
+            let regime = g.sym("regime");
+            let o = channel_outputs(spec, g, regime);
+            ([t, vec![regime]].concat(), o, HashMap::new())
+        }
+        Block::Measure => {
+            let o = spec.measures.iter().filter_map(|&s| plant_named(s)).map(|d| named(g, d, Role::Measure)).collect();
+            ([t, leader, pstates].concat(), o, plant_defs())
+        }
+        Block::Controller => {
+            let mut o: Vec<Output> = ctrl.outputs.iter().map(|d| named(g, d, Role::Output)).collect();
+            o.extend(ctrl.states.iter().map(|s| out(&s.def, Role::Rate)));
+            o.extend(ctrl.signals.iter().map(|d| named(g, d, Role::Signal)));
+            o.extend(bound_outputs(&ctrl.signals));
+            ([t, spec.measures.clone(), cstates].concat(), o, ctrl_defs())
+        }
+        Block::ControllerInit => ([t, spec.measures.clone()].concat(), inits(&ctrl.states), with_inits(ctrl_defs(), &ctrl.states)),
+        Block::Plant => {
+            let mut o: Vec<Output> = plant.states.iter().map(|s| out(&s.def, Role::Rate)).collect();
+            let exported: Vec<&Def> = spec.exports.iter().filter_map(|e| spec.graph.lookup(e).and_then(plant_named)).collect();
+            o.extend(exported.into_iter().map(|d| named(g, d, Role::Export)));
+            o.extend(plant.signals.iter().map(|d| named(g, d, Role::Signal)));
+            o.extend(bound_outputs(&plant.signals));
+            ([t, leader, pstates, outs, chans].concat(), o, plant_defs())
+        }
+        Block::PlantInit => (Vec::new(), inits(&plant.states), with_inits(plant_defs(), &plant.states)),
+    }
+}
