@@ -22,6 +22,8 @@ pub mod spec;
 pub mod program;
 #[cfg(feature = "std")]
 pub mod codegen;
+#[cfg(feature = "std")]
+pub mod sim;
 
 #[cfg(feature = "std")]
 pub mod diff;

@@ -180,8 +180,9 @@ impl Program {
         &self.blocks[Block::ALL.iter().position(|&x| x == b).unwrap_or(0)]
     }
 
-    /// A fingerprint of the layout: parameter names and every block's input and output
-    /// names and roles, in order (FNV-1a).
+    /// A fingerprint of the program: parameter names, every block's inputs, outputs and
+    /// steps, and every user function's steps (FNV-1a). Two models with equal fingerprints
+    /// compute the same thing from the same slices.
     #[must_use]
     pub fn fingerprint(&self) -> u64 {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -191,6 +192,7 @@ impl Program {
                 h = h.wrapping_mul(0x100_0000_01b3);
             }
         };
+        let steps = |s: &Schedule| format!("{:?}{:?}", s.steps.iter().map(|x| &x.op).collect::<Vec<_>>(), s.outputs);
         for &s in &self.params {
             eat(self.graph.name(s));
         }
@@ -202,6 +204,13 @@ impl Program {
             for o in &b.outputs {
                 eat(&format!("{}:{:?}", o.name, o.role));
             }
+            eat(&steps(&b.schedule));
+        }
+        let mut fns: Vec<_> = self.functions.iter().collect();
+        fns.sort_by_key(|(f, _)| **f);
+        for (f, s) in fns {
+            eat(&self.graph.function(*f).name);
+            eat(&steps(s));
         }
         h
     }

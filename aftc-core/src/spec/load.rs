@@ -28,7 +28,7 @@ pub(super) struct Cx<'s> {
 
 const TOP: &[&str] = &[
     "meta", "formation", "params", "functions", "reference", "plant", "faults", "controller", "modes", "requires",
-    "claims",
+    "simulation", "claims",
 ];
 
 /// Kinds the plant's formulas may use.
@@ -85,6 +85,7 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
     let modes = cx.modes(top.get("modes"), &params)?;
     let requires = cx.requires(top.get("requires"))?;
     let claims = cx.claims(top.get("claims"))?;
+    let simulation = simulation(&cx, top.get("simulation"))?;
     let mut spec = Spec {
         name,
         title,
@@ -103,6 +104,7 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
         modes,
         requires,
         claims,
+        simulation,
         t,
     };
     spec.graph = cx.g;
@@ -406,6 +408,37 @@ impl Cx<'_> {
         }
         Ok(out)
     }
+}
+
+fn simulation(cx: &Cx<'_>, f: Option<Field<'_>>) -> Result<SimDefaults, SpecError> {
+    let mut d = SimDefaults { t_end: 100.0, dt: 1e-3, output: 0.01, transient: 20.0, trace: Vec::new() };
+    let Some(f) = f else {
+        d.trace = cx.ns.names.iter().filter(|(_, n)| matches!(n.kind, Kind::PlantState | Kind::CtrlState | Kind::Output)).map(|(k, _)| k.clone()).collect();
+        d.trace.sort();
+        return Ok(d);
+    };
+    let s = Fields::new(&f, &["t_end", "dt", "output", "transient", "trace"])?;
+    for (key, slot) in [("t_end", &mut d.t_end), ("dt", &mut d.dt), ("output", &mut d.output), ("transient", &mut d.transient)] {
+        if let Some(v) = s.get(key) {
+            let x = v.number()?;
+            if x <= 0.0 && key != "transient" {
+                return Err(v.error(format!("`{key}` must be positive (seconds), found {x}")));
+            }
+            *slot = x;
+        }
+    }
+    for it in s.req("trace")?.items()? {
+        let name = it.str()?;
+        let traceable = cx.ns.names.get(name).is_some_and(|n| {
+            matches!(n.kind, Kind::PlantState | Kind::PlantSignal | Kind::CtrlState | Kind::CtrlSignal | Kind::Output)
+        });
+        if !traceable {
+            let hint = suggest(name, cx.ns.names.keys().map(String::as_str));
+            return Err(it.error(format!("`{name}` is not a state, signal or output of a robot{hint}")));
+        }
+        d.trace.push(name.to_string());
+    }
+    Ok(d)
 }
 
 /// An optional string field.

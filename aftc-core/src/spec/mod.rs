@@ -15,6 +15,7 @@
 //! | `[controller]` | `measures = [...]`, `[controller.signals]`, `[controller.states]`, `[controller.fuzzy]`, `[controller.outputs]` |
 //! | `[modes]` | named parameter overrides (e.g. the traditional-FTC baseline) |
 //! | `[requires]` | named conditions on parameter values (`0 < l_min < l_max`), checked at load |
+//! | `[simulation]` | `t_end`, `dt`, `output` (trace interval), `transient`, `trace` (per-robot columns) |
 //! | `[[claims]]` | inequalities of the stability proof, with their domains (for the verifier) |
 //!
 //! A signal is `name = "formula"` or `{ body = "…", eq = "17", domain = "(lo, hi)", bound = "(lo, hi)" }`:
@@ -74,8 +75,25 @@ pub struct Spec {
     pub requires: Vec<Require>,
     /// Claims of the stability proof.
     pub claims: Vec<Claim>,
+    /// Defaults of a simulation run (`[simulation]`).
+    pub simulation: SimDefaults,
     /// The symbol of time `t`.
     pub t: Sym,
+}
+
+/// `[simulation]`: defaults of a run, and what its trace records.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimDefaults {
+    /// Horizon, seconds (default 100).
+    pub t_end: f64,
+    /// Fixed step of RK4, seconds (default 1e-3).
+    pub dt: f64,
+    /// Interval between trace rows, seconds (default 0.01).
+    pub output: f64,
+    /// Time after which errors count as "after the transient", seconds (default 20).
+    pub transient: f64,
+    /// Per-robot names recorded in the trace (states, signals, outputs), in column order.
+    pub trace: Vec<String>,
 }
 
 /// A named formula: a signal, an output, or a reference export.

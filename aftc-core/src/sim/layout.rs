@@ -1,0 +1,148 @@
+//! Where everything is in the slices of a [`Program`]'s blocks: the index tables the
+//! closed loop uses on every stage, resolved once by name.
+
+use crate::program::{Program, Role};
+use crate::rt::Block;
+use crate::spec::Spec;
+use core::ops::Range;
+
+/// A signal whose value must stay between two other outputs of the same block.
+#[derive(Clone, Debug)]
+pub struct Check {
+    /// The signal's name.
+    pub name: String,
+    /// The block it is computed in.
+    pub block: Block,
+    /// Output index of the value.
+    pub value: usize,
+    /// Output index of the lower end.
+    pub lo: usize,
+    /// Output index of the upper end.
+    pub hi: usize,
+}
+
+/// Where a trace column's value comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// Index into the robot's state (plant states, then controller states).
+    State(usize),
+    /// Output `k` of the controller block.
+    Controller(usize),
+    /// Output `k` of the plant block.
+    Plant(usize),
+}
+
+/// The index tables of one spec's blocks.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    /// Plant states per robot.
+    pub n_plant: usize,
+    /// Controller states per robot.
+    pub n_ctrl: usize,
+    /// Exported values per robot.
+    pub n_exports: usize,
+    /// For each leader input of the plant: which export it reads.
+    pub leader_map: Vec<usize>,
+    /// Measured values.
+    pub n_measures: usize,
+    /// Actuator signals (the first outputs of the controller block).
+    pub n_outputs: usize,
+    /// Fault channels.
+    pub n_channels: usize,
+    /// Controller block: where the state rates are.
+    pub ctrl_rates: Range<usize>,
+    /// Plant block: where the exports are.
+    pub plant_exports: Range<usize>,
+    /// Output counts of every block (order of [`Block::ALL`]).
+    pub out_len: Vec<usize>,
+    /// Domains (leaving one stops a run).
+    pub domains: Vec<Check>,
+    /// Bounds (monitored constraints).
+    pub bounds: Vec<Check>,
+    /// Names of the state slots (plant, then controller).
+    pub state_names: Vec<String>,
+    /// Output names of every block (order of [`Block::ALL`]), for messages.
+    pub out_names: Vec<Vec<String>>,
+}
+
+fn roles(p: &Program, b: Block, role: Role) -> Range<usize> {
+    let outs = &p.block(b).outputs;
+    let first = outs.iter().position(|o| o.role == role).unwrap_or(0);
+    let n = outs.iter().filter(|o| o.role == role).count();
+    first..first + n
+}
+
+fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
+    let outs = &p.block(b).outputs;
+    outs.iter()
+        .enumerate()
+        .filter(|(_, o)| o.role == lo)
+        .filter_map(|(k, o)| {
+            let value = p.output_index(b, &o.name, Role::Signal)?;
+            let up = p.output_index(b, &o.name, hi)?;
+            Some(Check { name: o.name.clone(), block: b, value, lo: k, hi: up })
+        })
+        .collect()
+}
+
+impl Layout {
+    /// Resolves the tables of `spec`'s program.
+    #[must_use]
+    pub fn new(spec: &Spec, p: &Program) -> Layout {
+        let state_names: Vec<String> =
+            spec.plant.states.iter().chain(spec.controller.states.iter()).map(|s| s.def.name.clone()).collect();
+        let leader_map = spec.leader_inputs.iter().map(|(_, r)| spec.exports.iter().position(|e| e == r).unwrap_or(0)).collect();
+        let mut domains = checks(p, Block::Controller, Role::DomainLo, Role::DomainHi);
+        domains.extend(checks(p, Block::Plant, Role::DomainLo, Role::DomainHi));
+        let mut bounds = checks(p, Block::Controller, Role::BoundLo, Role::BoundHi);
+        bounds.extend(checks(p, Block::Plant, Role::BoundLo, Role::BoundHi));
+        Layout {
+            n_plant: spec.plant.states.len(),
+            n_ctrl: spec.controller.states.len(),
+            n_exports: spec.exports.len(),
+            leader_map,
+            n_measures: spec.measures.len(),
+            n_outputs: spec.controller.outputs.len(),
+            n_channels: spec.faults.channels.len(),
+            ctrl_rates: roles(p, Block::Controller, Role::Rate),
+            plant_exports: roles(p, Block::Plant, Role::Export),
+            out_len: Block::ALL.iter().map(|&b| p.block(b).outputs.len()).collect(),
+            out_names: Block::ALL.iter().map(|&b| p.block(b).outputs.iter().map(|o| o.role.field(&o.name)).collect()).collect(),
+            domains,
+            bounds,
+            state_names,
+        }
+    }
+
+    /// States per robot.
+    #[must_use]
+    pub fn n_states(&self) -> usize {
+        self.n_plant + self.n_ctrl
+    }
+
+    /// Output count of block `b`.
+    #[must_use]
+    pub fn outputs(&self, b: Block) -> usize {
+        self.out_len[Block::ALL.iter().position(|&x| x == b).unwrap_or(0)]
+    }
+
+    /// Name of output `k` of block `b`.
+    #[must_use]
+    pub fn out_name(&self, b: Block, k: usize) -> &str {
+        let i = Block::ALL.iter().position(|&x| x == b).unwrap_or(0);
+        self.out_names[i].get(k).map_or("?", String::as_str)
+    }
+
+    /// Where the per-robot value `name` is found (a state first, then a signal).
+    #[must_use]
+    pub fn source(&self, p: &Program, name: &str) -> Option<Source> {
+        if let Some(k) = self.state_names.iter().position(|n| n == name) {
+            return Some(Source::State(k));
+        }
+        let find = |b, role| p.output_index(b, name, role);
+        find(Block::Controller, Role::Output)
+            .or_else(|| find(Block::Controller, Role::Signal))
+            .map(Source::Controller)
+            .or_else(|| find(Block::Plant, Role::Signal).map(Source::Plant))
+    }
+}

@@ -1,0 +1,180 @@
+//! Closed-loop simulation: the formation as one ODE, integrated by classical RK4 with a
+//! fixed step or by Dormand–Prince 5(4) with step-size control, restarted at every fault
+//! switch. The fault regime is held over a step (steps never straddle a switch); the
+//! time-varying fault values are evaluated at each stage's own time.
+//!
+//! A run stops at the first non-finite value or domain violation and says when, which
+//! robot and which signal; the trace recorded so far is kept.
+//!
+//! ```
+//! use aftc_core::{program::{Interp, Program}, sim::{Integrator, Settings, simulate}, spec::Spec};
+//! let spec = Spec::default_spec().unwrap();
+//! let model = Interp::new(Program::new(&spec).unwrap());
+//! let params = spec.param_table(None, &[]).unwrap();
+//! let settings = Settings { t_end: 0.05, ..Settings::from_spec(&spec) };
+//! let run = simulate(&spec, &model, &params.values, &settings, &mut |_| {}).unwrap();
+//! assert!(run.stop.is_none());
+//! assert_eq!(run.trace.rows(), 6);
+//! ```
+
+mod closed_loop;
+mod integrate;
+mod layout;
+mod observe;
+
+pub use closed_loop::{FaultSource, Formation, Loop, Scratch, SpecFaults, Stop, StopKind};
+pub use layout::{Check, Layout, Source};
+pub use observe::{Extreme, Margin, Observer, Range, Summary, Trace};
+
+use crate::program::Program;
+use crate::rt::Model;
+use crate::spec::Spec;
+
+/// The integration method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integrator {
+    /// Classical fourth-order Runge–Kutta with a fixed step `dt` (seconds).
+    Rk4 {
+        /// Step, seconds.
+        dt: f64,
+    },
+    /// Dormand–Prince 5(4) with error control, restarted at every fault switch.
+    Dopri5 {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+        /// Largest step, seconds.
+        h_max: f64,
+    },
+}
+
+/// The settings of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Horizon, seconds.
+    pub t_end: f64,
+    /// Integration method.
+    pub integrator: Integrator,
+    /// Interval between trace rows, seconds.
+    pub output: f64,
+    /// Errors after this time count as "after the transient", seconds.
+    pub transient: f64,
+    /// Per-robot names recorded in the trace.
+    pub trace: Vec<String>,
+}
+
+impl Settings {
+    /// The defaults of the spec's `[simulation]` section (RK4).
+    #[must_use]
+    pub fn from_spec(spec: &Spec) -> Settings {
+        let d = &spec.simulation;
+        Settings { t_end: d.t_end, integrator: Integrator::Rk4 { dt: d.dt }, output: d.output, transient: d.transient, trace: d.trace.clone() }
+    }
+}
+
+/// A finished (or stopped) run.
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// The trace up to the end or the stop.
+    pub trace: Trace,
+    /// The summary up to the end or the stop.
+    pub summary: Summary,
+    /// Why the run stopped early, if it did.
+    pub stop: Option<Stop>,
+    /// The final time reached, seconds.
+    pub t: f64,
+    /// The state at `t` (robots in formation order, plant then controller states).
+    pub x: Vec<f64>,
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps (adaptive method only).
+    pub rejected: usize,
+    /// Evaluations of the closed loop's derivative.
+    pub evals: usize,
+}
+
+/// Errors found before a run starts.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The model was built from another spec (or another version of it).
+    #[error("the model does not match the spec (fingerprints {model:#x} and {spec:#x}): rebuild it from this spec")]
+    Fingerprint {
+        /// The model's fingerprint.
+        model: u64,
+        /// The spec's program's fingerprint.
+        spec: u64,
+    },
+    /// A setting is out of range.
+    #[error("{0}")]
+    Setting(String),
+    /// The spec does not lower into a program.
+    #[error(transparent)]
+    Program(#[from] crate::program::ProgramError),
+    /// The initial state is outside a domain or bound, or not finite.
+    #[error("the initial state is not admissible: {0}")]
+    Initial(String),
+}
+
+/// Simulates the spec's formation with its own fault schedule.
+///
+/// # Errors
+/// [`SimError`] for a mismatched model, bad settings or an inadmissible initial state.
+pub fn simulate(
+    spec: &Spec,
+    model: &(dyn Model + Sync),
+    params: &[Vec<f64>],
+    settings: &Settings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Run, SimError> {
+    let prog = Program::new(spec)?;
+    let faults = SpecFaults { faults: &spec.faults, model };
+    let formation = Formation::from_spec(spec);
+    simulate_with(spec, &prog, model, &formation, params, &faults, settings, progress)
+}
+
+/// Simulates any formation with any fault source.
+///
+/// # Errors
+/// [`SimError`] for a mismatched model, bad settings or an inadmissible initial state.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_with(
+    spec: &Spec,
+    prog: &Program,
+    model: &(dyn Model + Sync),
+    formation: &Formation,
+    params: &[Vec<f64>],
+    faults: &dyn FaultSource,
+    settings: &Settings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Run, SimError> {
+    if model.fingerprint() != prog.fingerprint() {
+        return Err(SimError::Fingerprint { model: model.fingerprint(), spec: prog.fingerprint() });
+    }
+    check_settings(settings, formation, params)?;
+    let layout = Layout::new(spec, prog);
+    let lp = Loop { model, layout: &layout, formation, params, faults };
+    let mut obs = Observer::new(prog, &layout, &formation.robots, &settings.trace, settings.transient).map_err(SimError::Setting)?;
+    let mut run = integrate::run(&lp, settings, &mut obs, progress)?;
+    run.trace = obs.trace;
+    run.summary = obs.summary;
+    Ok(run)
+}
+
+fn check_settings(s: &Settings, f: &Formation, params: &[Vec<f64>]) -> Result<(), SimError> {
+    let bad = |m: String| Err(SimError::Setting(m));
+    if !(s.t_end > 0.0 && s.t_end.is_finite()) {
+        return bad(format!("the horizon must be positive, found t_end = {}", s.t_end));
+    }
+    if !(s.output > 0.0) {
+        return bad(format!("the output interval must be positive, found {}", s.output));
+    }
+    match s.integrator {
+        Integrator::Rk4 { dt } if !(dt > 0.0 && dt <= s.t_end) => bad(format!("dt must be positive and at most t_end, found dt = {dt}")),
+        Integrator::Dopri5 { rtol, atol, h_max } if !(rtol > 0.0 && atol > 0.0 && h_max > 0.0) => {
+            bad(format!("tolerances and h_max must be positive, found rtol = {rtol}, atol = {atol}, h_max = {h_max}"))
+        }
+        _ if params.len() != f.robots.len() => bad(format!("{} robots but {} parameter rows", f.robots.len(), params.len())),
+        _ => Ok(()),
+    }
+}
