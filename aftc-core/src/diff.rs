@@ -22,7 +22,11 @@ use std::collections::HashMap;
 
 /// Differentiates `e` by the leaf `x`; `defs` gives the definition of a leaf that has one.
 pub fn diff(g: &mut Graph, e: Id, x: Sym, defs: &dyn Fn(Sym) -> Option<Id>) -> Id {
-    let mut d = Differ { x, defs, memo: HashMap::new() };
+    let mut d = Differ {
+        x,
+        defs,
+        memo: HashMap::new(),
+    };
     d.run(g, e)
 }
 
@@ -191,7 +195,11 @@ fn binary_rule(g: &mut Graph, f: Builtin, x: Id, y: Id, dx: Id, dy: Id) -> Id {
     let dd = g.sub(dx, dy);
     let sdd = g.mul(sg, dd);
     let half = g.div(sdd, two);
-    if f == Builtin::Min { g.sub(half_sum, half) } else { g.add(half_sum, half) }
+    if f == Builtin::Min {
+        g.sub(half_sum, half)
+    } else {
+        g.add(half_sum, half)
+    }
 }
 
 /// The user function that is the derivative of `f` by its argument `k`, made on first use
@@ -206,11 +214,22 @@ pub fn partial(g: &mut Graph, f: FnId, k: usize) -> FnId {
     let body = g.simplify(body);
     let name = format!("{}_d{}", func.name, g.name(arg));
     let source = format!("d({}({}), {})", func.name, arg_list(g, &func), g.name(arg));
-    let p = g.add_function(Function { name, args: func.args, body, eq: func.eq, source, partials: Vec::new() });
+    let p = g.add_function(Function {
+        name,
+        args: func.args,
+        body,
+        eq: func.eq,
+        source,
+        partials: Vec::new(),
+    });
     g.set_partial(f, k, p);
     p
 }
 
 fn arg_list(g: &Graph, f: &Function) -> String {
-    f.args.iter().map(|&a| g.name(a)).collect::<Vec<_>>().join(", ")
+    f.args
+        .iter()
+        .map(|&a| g.name(a))
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -11,19 +11,18 @@
 //!
 //! ```
 
-
 //! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 
-pub mod rt;
-#[cfg(feature = "std")]
-pub mod spec;
-#[cfg(feature = "std")]
-pub mod program;
 #[cfg(feature = "std")]
 pub mod codegen;
 #[cfg(feature = "std")]
+pub mod program;
+pub mod rt;
+#[cfg(feature = "std")]
 pub mod sim;
+#[cfg(feature = "std")]
+pub mod spec;
 
 #[cfg(feature = "std")]
 pub mod diff;

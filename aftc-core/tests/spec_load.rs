@@ -8,7 +8,12 @@ fn default_spec_loads() {
     assert_eq!(s.name, "li2023");
     assert_eq!(s.followers, vec![1, 2, 3, 4]);
     assert_eq!(s.leaders, vec![0, 0, 1, 2]);
-    let names: Vec<&str> = s.controller.states.iter().map(|x| x.def.name.as_str()).collect();
+    let names: Vec<&str> = s
+        .controller
+        .states
+        .iter()
+        .map(|x| x.def.name.as_str())
+        .collect();
     println!("{names:?}");
     for d in &s.controller.signals {
         println!("{} = {}", d.name, s.graph.print(d.expr));

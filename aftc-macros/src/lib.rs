@@ -29,8 +29,12 @@ fn spec_path(lit: &LitStr) -> PathBuf {
 /// Loads the spec a macro names; a failure is a compile error at the literal.
 fn load(lit: &LitStr) -> Result<(aftc_core::spec::Spec, PathBuf), syn::Error> {
     let path = spec_path(lit);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| syn::Error::new(lit.span(), format!("cannot read spec file `{}`: {e}", path.display())))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        syn::Error::new(
+            lit.span(),
+            format!("cannot read spec file `{}`: {e}", path.display()),
+        )
+    })?;
     let spec = aftc_core::spec::Spec::parse(&text, &lit.value())
         .map_err(|e| syn::Error::new(lit.span(), format!("error in spec {e}")))?;
     Ok((spec, path))
@@ -38,7 +42,8 @@ fn load(lit: &LitStr) -> Result<(aftc_core::spec::Spec, PathBuf), syn::Error> {
 
 fn expand_controller(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> {
     let (spec, path) = load(lit)?;
-    let module = aftc_core::codegen::generate(&spec).map_err(|e| syn::Error::new(lit.span(), e.to_string()))?;
+    let module = aftc_core::codegen::generate(&spec)
+        .map_err(|e| syn::Error::new(lit.span(), e.to_string()))?;
     let abs = LitStr::new(&path.display().to_string(), Span::call_site());
     Ok(quote::quote! {
         const _: &[u8] = include_bytes!(#abs);
@@ -50,5 +55,7 @@ fn expand_controller(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Erro
 #[proc_macro]
 pub fn controller(input: TokenStream) -> TokenStream {
     let lit = syn::parse_macro_input!(input as LitStr);
-    expand_controller(&lit).unwrap_or_else(syn::Error::into_compile_error).into()
+    expand_controller(&lit)
+        .unwrap_or_else(syn::Error::into_compile_error)
+        .into()
 }

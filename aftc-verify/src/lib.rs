@@ -2,8 +2,11 @@
 //! independent a-posteriori check, interval branch-and-bound, and a falsifier.
 
 pub mod check;
+pub mod diag;
 pub mod interval;
+pub mod models;
 pub mod poly;
 pub mod report;
 pub mod sample;
+pub mod simulate;
 pub mod sos;

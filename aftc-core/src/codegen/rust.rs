@@ -21,35 +21,52 @@ struct Code {
 }
 
 fn atom(text: String) -> Code {
-    Code { text, prec: Prec::Atom }
+    Code {
+        text,
+        prec: Prec::Atom,
+    }
 }
 
 fn wrap(c: &Code, min: Prec) -> String {
-    if c.prec < min { format!("({})", c.text) } else { c.text.clone() }
+    if c.prec < min {
+        format!("({})", c.text)
+    } else {
+        c.text.clone()
+    }
 }
 
 /// A float literal that reads back as the same `f64`.
 #[must_use]
 pub fn literal(v: f64) -> String {
     let s = format_num(v);
-    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") { s } else { format!("{s}.0") }
+    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
+        s
+    } else {
+        format!("{s}.0")
+    }
 }
 
 /// Rust keywords and the names generated code uses itself; spec names equal to one of
 /// these get a trailing `_`.
 const RESERVED: &[&str] = &[
-    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for", "if", "impl", "in",
-    "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "self", "Self", "static", "struct",
-    "super", "trait", "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn", "abstract",
-    "become", "box", "do", "final", "macro", "override", "priv", "typeof", "unsized", "virtual", "yield", "try",
-    "gen", "p", "i", "o", "rt", "f64", "Model", "Params",
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
+    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
+    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
+    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen", "p", "i", "o", "rt",
+    "f64", "Model", "Params",
 ];
 
 /// The Rust identifier for a spec name.
 #[must_use]
 pub fn ident(name: &str) -> String {
-    let temp_like = name.len() > 1 && name.starts_with('c') && name[1..].bytes().all(|b| b.is_ascii_digit());
-    if RESERVED.contains(&name) || temp_like { format!("{name}_") } else { name.to_string() }
+    let temp_like =
+        name.len() > 1 && name.starts_with('c') && name[1..].bytes().all(|b| b.is_ascii_digit());
+    if RESERVED.contains(&name) || temp_like {
+        format!("{name}_")
+    } else {
+        name.to_string()
+    }
 }
 
 /// How the leaves of a schedule read in Rust.
@@ -93,22 +110,38 @@ pub fn body(s: &Schedule, leaves: &Leaves<'_>) -> (Vec<String>, Vec<String>) {
 }
 
 fn args(v: &[usize], code: &[Code]) -> String {
-    v.iter().map(|&a| code[a].text.clone()).collect::<Vec<_>>().join(", ")
+    v.iter()
+        .map(|&a| code[a].text.clone())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn op_code(op: &Op, code: &[Code], leaves: &Leaves<'_>) -> Code {
     // The right operand always binds tighter: floating-point `+` and `*` are not
     // associative, so the printed code must keep the tree's grouping exactly.
     let bin = |a: usize, sym: &str, b: usize, p: Prec| {
-        let rmin = if p == Prec::Sum { Prec::Product } else { Prec::Unary };
-        Code { text: format!("{} {sym} {}", wrap(&code[a], p), wrap(&code[b], rmin)), prec: p }
+        let rmin = if p == Prec::Sum {
+            Prec::Product
+        } else {
+            Prec::Unary
+        };
+        Code {
+            text: format!("{} {sym} {}", wrap(&code[a], p), wrap(&code[b], rmin)),
+            prec: p,
+        }
     };
     match op {
-        Op::Const(c) if *c < 0.0 => Code { text: format!("-{}", literal(-c)), prec: Prec::Unary },
+        Op::Const(c) if *c < 0.0 => Code {
+            text: format!("-{}", literal(-c)),
+            prec: Prec::Unary,
+        },
         Op::Const(c) => atom(literal(*c)),
         Op::Param(k) => atom((leaves.param)(*k)),
         Op::Input(k) => atom((leaves.input)(*k)),
-        Op::Neg(a) => Code { text: format!("-{}", wrap(&code[*a], Prec::Unary)), prec: Prec::Unary },
+        Op::Neg(a) => Code {
+            text: format!("-{}", wrap(&code[*a], Prec::Unary)),
+            prec: Prec::Unary,
+        },
         Op::Add(a, b) => bin(*a, "+", *b, Prec::Sum),
         Op::Sub(a, b) => bin(*a, "-", *b, Prec::Sum),
         Op::Mul(a, b) => bin(*a, "*", *b, Prec::Product),
@@ -122,9 +155,19 @@ fn op_code(op: &Op, code: &[Code], leaves: &Leaves<'_>) -> Code {
             let arms: Vec<String> = bs
                 .iter()
                 .enumerate()
-                .map(|(i, &b)| if i + 1 == n { format!("_ => {}", code[b].text) } else { format!("{i} => {}", code[b].text) })
+                .map(|(i, &b)| {
+                    if i + 1 == n {
+                        format!("_ => {}", code[b].text)
+                    } else {
+                        format!("{i} => {}", code[b].text)
+                    }
+                })
                 .collect();
-            atom(format!("match rt::select_index({}, {n}) {{ {} }}", code[*k].text, arms.join(", ")))
+            atom(format!(
+                "match rt::select_index({}, {n}) {{ {} }}",
+                code[*k].text,
+                arms.join(", ")
+            ))
         }
     }
 }

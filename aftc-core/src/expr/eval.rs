@@ -21,7 +21,12 @@ impl Graph {
         self.eval_memo(id, env, &mut memo)
     }
 
-    fn eval_memo(&self, id: Id, env: &dyn Fn(Sym) -> Option<f64>, memo: &mut HashMap<Id, f64>) -> f64 {
+    fn eval_memo(
+        &self,
+        id: Id,
+        env: &dyn Fn(Sym) -> Option<f64>,
+        memo: &mut HashMap<Id, f64>,
+    ) -> f64 {
         if let Some(&v) = memo.get(&id) {
             return v;
         }

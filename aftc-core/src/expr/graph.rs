@@ -238,7 +238,10 @@ impl Graph {
 
     /// Every user function (including derived partials), in creation order.
     pub fn functions(&self) -> impl Iterator<Item = (FnId, &Function)> {
-        self.functions.iter().enumerate().map(|(i, f)| (FnId(i as u32), f))
+        self.functions
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (FnId(i as u32), f))
     }
 
     /// Adds a user function and returns its id.
@@ -341,7 +344,11 @@ impl Graph {
             return None;
         }
         let c = ca + sign * cb;
-        Some(if c == 0.0 { self.num(0.0) } else { self.scaled(c, ta?) })
+        Some(if c == 0.0 {
+            self.num(0.0)
+        } else {
+            self.scaled(c, ta?)
+        })
     }
 
     /// `a + b`.
@@ -556,7 +563,11 @@ impl Graph {
         match self.node(id) {
             Node::Num(_) | Node::Var(_) => Vec::new(),
             Node::Neg(a) => vec![*a],
-            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) | Node::Pow(a, b) => {
+            Node::Add(a, b)
+            | Node::Sub(a, b)
+            | Node::Mul(a, b)
+            | Node::Div(a, b)
+            | Node::Pow(a, b) => {
                 vec![*a, *b]
             }
             Node::Call(_, args) => args.to_vec(),

@@ -17,7 +17,10 @@ pub struct LowerError {
 
 impl From<ParseError> for LowerError {
     fn from(e: ParseError) -> Self {
-        LowerError { message: e.message, span: e.span }
+        LowerError {
+            message: e.message,
+            span: e.span,
+        }
     }
 }
 
@@ -62,7 +65,10 @@ pub fn lower_str(g: &mut Graph, text: &str) -> Result<Id, LowerError> {
 }
 
 fn fail<T>(message: String, span: &Span) -> Result<T, LowerError> {
-    Err(LowerError { message, span: span.clone() })
+    Err(LowerError {
+        message,
+        span: span.clone(),
+    })
 }
 
 /// Lowers `ast` into `g`, resolving names through `scope`.
@@ -91,7 +97,11 @@ pub fn lower(g: &mut Graph, ast: &Ast, scope: &dyn Scope) -> Result<Id, LowerErr
                 BinOp::Pow => g.pow(a, b),
             })
         }
-        AstKind::Call { name, name_span, args } => lower_call(g, name, name_span, args, &ast.span, scope),
+        AstKind::Call {
+            name,
+            name_span,
+            args,
+        } => lower_call(g, name, name_span, args, &ast.span, scope),
     }
 }
 
@@ -100,7 +110,10 @@ fn check_arity(name: &str, want: usize, args: &[Ast], span: &Span) -> Result<(),
         return Ok(());
     }
     let s = if want == 1 { "" } else { "s" };
-    fail(format!("`{name}` takes {want} argument{s}, found {}", args.len()), span)
+    fail(
+        format!("`{name}` takes {want} argument{s}, found {}", args.len()),
+        span,
+    )
 }
 
 fn lower_call(
@@ -115,7 +128,11 @@ fn lower_call(
         check_arity(name, 2, args, span)?;
         return lower_derivative(g, &args[0], &args[1], scope);
     }
-    let lowered = |g: &mut Graph| args.iter().map(|a| lower(g, a, scope)).collect::<Result<Vec<_>, _>>();
+    let lowered = |g: &mut Graph| {
+        args.iter()
+            .map(|a| lower(g, a, scope))
+            .collect::<Result<Vec<_>, _>>()
+    };
     if let Some(b) = Builtin::from_name(name) {
         check_arity(name, b.arity(), args, span)?;
         let a = lowered(g)?;
@@ -131,11 +148,17 @@ fn lower_call(
 
 fn lower_derivative(g: &mut Graph, e: &Ast, x: &Ast, scope: &dyn Scope) -> Result<Id, LowerError> {
     let AstKind::Name(name) = &x.kind else {
-        return fail("`d(e, x)` differentiates by a symbol: `x` must be a name".into(), &x.span);
+        return fail(
+            "`d(e, x)` differentiates by a symbol: `x` must be a name".into(),
+            &x.span,
+        );
     };
     let leaf = lower(g, x, scope)?;
     let super::Node::Var(sym) = *g.node(leaf) else {
-        return fail(format!("`{name}` is a constant here, not a symbol to differentiate by"), &x.span);
+        return fail(
+            format!("`{name}` is a constant here, not a symbol to differentiate by"),
+            &x.span,
+        );
     };
     let e = lower(g, e, scope)?;
     let d = crate::diff::diff(g, e, sym, &|s| scope.definition(s));

@@ -44,14 +44,19 @@ struct Lexer<'a> {
 
 impl<'a> Lexer<'a> {
     fn run(src: &'a str) -> Result<Vec<(Tok, Span)>, ParseError> {
-        let mut lx = Lexer { src, toks: Vec::new() };
+        let mut lx = Lexer {
+            src,
+            toks: Vec::new(),
+        };
         let bytes = src.as_bytes();
         let mut i = 0;
         while i < bytes.len() {
             let c = bytes[i];
             if c.is_ascii_whitespace() {
                 i += 1;
-            } else if c.is_ascii_digit() || (c == b'.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit)) {
+            } else if c.is_ascii_digit()
+                || (c == b'.' && bytes.get(i + 1).is_some_and(u8::is_ascii_digit))
+            {
                 i = lx.number(i)?;
             } else if c.is_ascii_alphabetic() || c == b'_' {
                 let end = scan(bytes, i, |b| b.is_ascii_alphanumeric() || b == b'_');
@@ -73,7 +78,10 @@ impl<'a> Lexer<'a> {
                 i += len;
             } else {
                 let ch = src[i..].chars().next().unwrap_or('?');
-                return Err(err(format!("unexpected character `{ch}`"), i..i + ch.len_utf8()));
+                return Err(err(
+                    format!("unexpected character `{ch}`"),
+                    i..i + ch.len_utf8(),
+                ));
             }
         }
         lx.toks.push((Tok::End, src.len()..src.len()));
@@ -124,7 +132,11 @@ struct Parser {
 
 impl Parser {
     fn new(src: &str) -> Result<Self, ParseError> {
-        Ok(Parser { toks: Lexer::run(src)?, pos: 0, depth: 0 })
+        Ok(Parser {
+            toks: Lexer::run(src)?,
+            pos: 0,
+            depth: 0,
+        })
     }
 
     fn peek(&self) -> &Tok {
@@ -156,14 +168,20 @@ impl Parser {
         if *self.peek() == Tok::Op(op) {
             Ok(self.bump().1)
         } else {
-            Err(err(format!("expected `{op}` {what}, found {}", describe(self.peek())), self.span()))
+            Err(err(
+                format!("expected `{op}` {what}, found {}", describe(self.peek())),
+                self.span(),
+            ))
         }
     }
 
     fn finish(&self) -> Result<(), ParseError> {
         match self.peek() {
             Tok::End => Ok(()),
-            t => Err(err(format!("unexpected {} after the end of the formula", describe(t)), self.span())),
+            t => Err(err(
+                format!("unexpected {} after the end of the formula", describe(t)),
+                self.span(),
+            )),
         }
     }
 
@@ -195,10 +213,16 @@ impl Parser {
         }
     }
 
-    fn nested<T>(&mut self, f: impl FnOnce(&mut Self) -> Result<T, ParseError>) -> Result<T, ParseError> {
+    fn nested<T>(
+        &mut self,
+        f: impl FnOnce(&mut Self) -> Result<T, ParseError>,
+    ) -> Result<T, ParseError> {
         self.depth += 1;
         if self.depth > MAX_DEPTH {
-            return Err(err(format!("formula nested deeper than {MAX_DEPTH} levels"), self.span()));
+            return Err(err(
+                format!("formula nested deeper than {MAX_DEPTH} levels"),
+                self.span(),
+            ));
         }
         let r = f(self);
         self.depth -= 1;
@@ -210,7 +234,10 @@ impl Parser {
             let start = self.bump().1.start;
             let inner = self.nested(Self::unary)?;
             let span = start..inner.span.end;
-            return Ok(Ast { kind: AstKind::Neg(Box::new(inner)), span });
+            return Ok(Ast {
+                kind: AstKind::Neg(Box::new(inner)),
+                span,
+            });
         }
         self.power()
     }
@@ -227,15 +254,27 @@ impl Parser {
     fn atom(&mut self) -> Result<Ast, ParseError> {
         let (tok, span) = self.bump();
         match tok {
-            Tok::Num(v) => Ok(Ast { kind: AstKind::Num(v), span }),
+            Tok::Num(v) => Ok(Ast {
+                kind: AstKind::Num(v),
+                span,
+            }),
             Tok::Name(name) if *self.peek() == Tok::Op('(') => self.call(name, span),
-            Tok::Name(name) => Ok(Ast { kind: AstKind::Name(name), span }),
+            Tok::Name(name) => Ok(Ast {
+                kind: AstKind::Name(name),
+                span,
+            }),
             Tok::Op('(') => {
                 let inner = self.nested(Self::expr)?;
                 let close = self.expect(')', "to close `(`")?;
-                Ok(Ast { kind: inner.kind, span: span.start..close.end })
+                Ok(Ast {
+                    kind: inner.kind,
+                    span: span.start..close.end,
+                })
             }
-            t => Err(err(format!("expected a number, a name or `(`, found {}", describe(&t)), span)),
+            t => Err(err(
+                format!("expected a number, a name or `(`, found {}", describe(&t)),
+                span,
+            )),
         }
     }
 
@@ -252,13 +291,23 @@ impl Parser {
         }
         let close = self.expect(')', &format!("to close the arguments of `{name}`"))?;
         let span = name_span.start..close.end;
-        Ok(Ast { kind: AstKind::Call { name, name_span, args }, span })
+        Ok(Ast {
+            kind: AstKind::Call {
+                name,
+                name_span,
+                args,
+            },
+            span,
+        })
     }
 }
 
 fn bin(op: BinOp, lhs: Ast, rhs: Ast) -> Ast {
     let span = lhs.span.start..rhs.span.end;
-    Ast { kind: AstKind::Bin(op, Box::new(lhs), Box::new(rhs)), span }
+    Ast {
+        kind: AstKind::Bin(op, Box::new(lhs), Box::new(rhs)),
+        span,
+    }
 }
 
 fn describe(t: &Tok) -> String {
@@ -295,10 +344,19 @@ pub fn parse_condition(src: &str) -> Result<Vec<Condition>, ParseError> {
         let rel = match p.bump() {
             (Tok::Rel(r), _) => r,
             (Tok::End, _) if !out.is_empty() => return Ok(out),
-            (t, span) => return Err(err(format!("expected `<`, `<=`, `>` or `>=`, found {}", describe(&t)), span)),
+            (t, span) => {
+                return Err(err(
+                    format!("expected `<`, `<=`, `>` or `>=`, found {}", describe(&t)),
+                    span,
+                ));
+            }
         };
         let rhs = p.expr()?;
-        out.push(Condition { lhs, rel, rhs: rhs.clone() });
+        out.push(Condition {
+            lhs,
+            rel,
+            rhs: rhs.clone(),
+        });
         lhs = rhs;
     }
 }
@@ -312,7 +370,15 @@ pub fn parse_interval(src: &str) -> Result<IntervalAst, ParseError> {
     let lo_open = match p.bump() {
         (Tok::Op('('), _) => true,
         (Tok::Op('['), _) => false,
-        (t, span) => return Err(err(format!("expected `(` or `[` to open an interval, found {}", describe(&t)), span)),
+        (t, span) => {
+            return Err(err(
+                format!(
+                    "expected `(` or `[` to open an interval, found {}",
+                    describe(&t)
+                ),
+                span,
+            ));
+        }
     };
     let lo = p.expr()?;
     p.expect(',', "between the ends of the interval")?;
@@ -320,10 +386,23 @@ pub fn parse_interval(src: &str) -> Result<IntervalAst, ParseError> {
     let hi_open = match p.bump() {
         (Tok::Op(')'), _) => true,
         (Tok::Op(']'), _) => false,
-        (t, span) => return Err(err(format!("expected `)` or `]` to close the interval, found {}", describe(&t)), span)),
+        (t, span) => {
+            return Err(err(
+                format!(
+                    "expected `)` or `]` to close the interval, found {}",
+                    describe(&t)
+                ),
+                span,
+            ));
+        }
     };
     p.finish()?;
-    Ok(IntervalAst { lo, hi, lo_open, hi_open })
+    Ok(IntervalAst {
+        lo,
+        hi,
+        lo_open,
+        hi_open,
+    })
 }
 
 #[cfg(test)]
@@ -337,7 +416,10 @@ mod tests {
             AstKind::Neg(x) => format!("(-{})", shape(x)),
             AstKind::Bin(op, l, r) => format!("({} {op:?} {})", shape(l), shape(r)),
             AstKind::Call { name, args, .. } => {
-                format!("{name}[{}]", args.iter().map(shape).collect::<Vec<_>>().join(","))
+                format!(
+                    "{name}[{}]",
+                    args.iter().map(shape).collect::<Vec<_>>().join(",")
+                )
             }
         }
     }

@@ -70,7 +70,11 @@ impl Graph {
                 let a = s(self, a);
                 self.neg(a)
             }
-            Node::Add(a, b) | Node::Sub(a, b) | Node::Mul(a, b) | Node::Div(a, b) | Node::Pow(a, b) => {
+            Node::Add(a, b)
+            | Node::Sub(a, b)
+            | Node::Mul(a, b)
+            | Node::Div(a, b)
+            | Node::Pow(a, b) => {
                 let (a, b) = (s(self, a), s(self, b));
                 match node {
                     Node::Add(..) => self.add(a, b),
@@ -164,7 +168,11 @@ impl Graph {
     }
 
     fn collect_product(&mut self, id: Id) -> Id {
-        let mut p = Product { num: 1.0, den: 1.0, factors: Vec::new() };
+        let mut p = Product {
+            num: 1.0,
+            den: 1.0,
+            factors: Vec::new(),
+        };
         self.flatten_product(id, 1.0, &mut p);
         let mut num = self.num(p.num.abs());
         let mut den = self.num(p.den.abs());
@@ -178,6 +186,10 @@ impl Graph {
             }
         }
         let q = self.div(num, den);
-        if (p.num < 0.0) != (p.den < 0.0) { self.neg(q) } else { q }
+        if (p.num < 0.0) != (p.den < 0.0) {
+            self.neg(q)
+        } else {
+            q
+        }
     }
 }

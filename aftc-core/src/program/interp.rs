@@ -51,15 +51,31 @@ impl Interp {
     /// Calls user function `f` on argument values.
     #[must_use]
     pub fn call(&self, f: FnId, args: &[f64]) -> f64 {
-        let Some(s) = self.program.functions.get(&f) else { return f64::NAN };
+        let Some(s) = self.program.functions.get(&f) else {
+            return f64::NAN;
+        };
         let mut vals = Vec::with_capacity(s.steps.len());
         self.run(s, &[], args, &mut vals);
         s.outputs.first().map_or(f64::NAN, |&k| vals[k])
     }
 }
 
-fn check(block: Block, slice: &'static str, expected: usize, found: usize) -> Result<(), SizeError> {
-    if expected == found { Ok(()) } else { Err(SizeError { block, slice, expected, found }) }
+fn check(
+    block: Block,
+    slice: &'static str,
+    expected: usize,
+    found: usize,
+) -> Result<(), SizeError> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(SizeError {
+            block,
+            slice,
+            expected,
+            found,
+        })
+    }
 }
 
 impl Model for Interp {
@@ -67,7 +83,13 @@ impl Model for Interp {
         self.program.fingerprint()
     }
 
-    fn eval(&self, block: Block, params: &[f64], inputs: &[f64], out: &mut [f64]) -> Result<(), SizeError> {
+    fn eval(
+        &self,
+        block: Block,
+        params: &[f64],
+        inputs: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SizeError> {
         let b = self.program.block(block);
         check(block, "params", self.program.params.len(), params.len())?;
         check(block, "inputs", b.inputs.len(), inputs.len())?;

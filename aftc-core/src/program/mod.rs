@@ -119,19 +119,40 @@ pub struct Program {
 }
 
 fn out(d: &Def, role: Role) -> Output {
-    Output { name: d.name.clone(), role, expr: d.expr, eq: d.eq.clone(), formula: d.formula.clone() }
+    Output {
+        name: d.name.clone(),
+        role,
+        expr: d.expr,
+        eq: d.eq.clone(),
+        formula: d.formula.clone(),
+    }
 }
 
 /// Outputs for the domains and bounds of `defs`.
 fn bound_outputs(defs: &[Def]) -> Vec<Output> {
     let mut v = Vec::new();
     for d in defs {
-        let pairs = [(&d.domain, Role::DomainLo, Role::DomainHi), (&d.bound, Role::BoundLo, Role::BoundHi)];
+        let pairs = [
+            (&d.domain, Role::DomainLo, Role::DomainHi),
+            (&d.bound, Role::BoundLo, Role::BoundHi),
+        ];
         for (b, lo, hi) in pairs {
             let Some(b) = b else { continue };
             let f = format!("{} in {}", d.name, b.text);
-            v.push(Output { name: d.name.clone(), role: lo, expr: b.lo, eq: d.eq.clone(), formula: f.clone() });
-            v.push(Output { name: d.name.clone(), role: hi, expr: b.hi, eq: d.eq.clone(), formula: f });
+            v.push(Output {
+                name: d.name.clone(),
+                role: lo,
+                expr: b.lo,
+                eq: d.eq.clone(),
+                formula: f.clone(),
+            });
+            v.push(Output {
+                name: d.name.clone(),
+                role: hi,
+                expr: b.hi,
+                eq: d.eq.clone(),
+                formula: f,
+            });
         }
     }
     v
@@ -153,21 +174,43 @@ impl Program {
         for b in Block::ALL {
             let (inputs, outputs, defs) = block_parts(spec, &mut p.graph, b);
             let schedule = Schedule::new(&p.graph, b.name(), &p.params, &inputs, &outputs, &defs)?;
-            p.blocks.push(BlockProgram { block: b, inputs, outputs, schedule });
+            p.blocks.push(BlockProgram {
+                block: b,
+                inputs,
+                outputs,
+                schedule,
+            });
         }
         p.schedule_functions()?;
         Ok(p)
     }
 
     fn schedule_functions(&mut self) -> Result<(), ProgramError> {
-        let mut todo: Vec<FnId> = self.blocks.iter().flat_map(|b| b.schedule.calls()).collect();
+        let mut todo: Vec<FnId> = self
+            .blocks
+            .iter()
+            .flat_map(|b| b.schedule.calls())
+            .collect();
         while let Some(f) = todo.pop() {
             if self.functions.contains_key(&f) {
                 continue;
             }
             let func = self.graph.function(f).clone();
-            let o = Output { name: func.name.clone(), role: Role::Signal, expr: func.body, eq: func.eq, formula: func.source };
-            let s = Schedule::new(&self.graph, "function", &[], &func.args, &[o], &HashMap::new())?;
+            let o = Output {
+                name: func.name.clone(),
+                role: Role::Signal,
+                expr: func.body,
+                eq: func.eq,
+                formula: func.source,
+            };
+            let s = Schedule::new(
+                &self.graph,
+                "function",
+                &[],
+                &func.args,
+                &[o],
+                &HashMap::new(),
+            )?;
             todo.extend(s.calls());
             self.functions.insert(f, s);
         }
@@ -192,7 +235,13 @@ impl Program {
                 h = h.wrapping_mul(0x100_0000_01b3);
             }
         };
-        let steps = |s: &Schedule| format!("{:?}{:?}", s.steps.iter().map(|x| &x.op).collect::<Vec<_>>(), s.outputs);
+        let steps = |s: &Schedule| {
+            format!(
+                "{:?}{:?}",
+                s.steps.iter().map(|x| &x.op).collect::<Vec<_>>(),
+                s.outputs
+            )
+        };
         for &s in &self.params {
             eat(self.graph.name(s));
         }
@@ -218,13 +267,19 @@ impl Program {
     /// The index of output `name` with `role` in block `b`.
     #[must_use]
     pub fn output_index(&self, b: Block, name: &str, role: Role) -> Option<usize> {
-        self.block(b).outputs.iter().position(|o| o.name == name && o.role == role)
+        self.block(b)
+            .outputs
+            .iter()
+            .position(|o| o.name == name && o.role == role)
     }
 
     /// The index of input `name` of block `b`.
     #[must_use]
     pub fn input_index(&self, b: Block, name: &str) -> Option<usize> {
-        self.block(b).inputs.iter().position(|&s| self.graph.name(s) == name)
+        self.block(b)
+            .inputs
+            .iter()
+            .position(|&s| self.graph.name(s) == name)
     }
 }
 
@@ -236,7 +291,11 @@ fn defs_of<'a>(defs: impl Iterator<Item = &'a Def>) -> HashMap<Sym, Id> {
 
 /// An output that reads the named value `d` (a signal through its definition, or a state).
 fn named(g: &mut Graph, d: &Def, role: Role) -> Output {
-    Output { expr: g.var_sym(d.sym), formula: d.name.clone(), ..out(d, role) }
+    Output {
+        expr: g.var_sym(d.sym),
+        formula: d.name.clone(),
+        ..out(d, role)
+    }
 }
 
 /// The fault channels' values: `select(regime, healthy, window 1, window 2, …)`.
@@ -247,9 +306,17 @@ fn channel_outputs(spec: &Spec, g: &mut Graph, regime: Sym) -> Vec<Output> {
         .iter()
         .enumerate()
         .map(|(c, ch)| {
-            let branches: Vec<Id> = std::iter::once(ch.healthy).chain(f.windows.iter().map(|w| w.values[c])).collect();
+            let branches: Vec<Id> = std::iter::once(ch.healthy)
+                .chain(f.windows.iter().map(|w| w.values[c]))
+                .collect();
             let expr = g.select(k, &branches);
-            Output { name: ch.name.clone(), role: Role::Channel, expr, eq: f.eq.clone(), formula: format!("{} by fault regime", ch.name) }
+            Output {
+                name: ch.name.clone(),
+                role: Role::Channel,
+                expr,
+                eq: f.eq.clone(),
+                formula: format!("{} by fault regime", ch.name),
+            }
         })
         .collect()
 }
@@ -266,9 +333,22 @@ fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
     let t = vec![spec.t];
     let plant_defs = || defs_of(plant.signals.iter());
     let ctrl_defs = || defs_of(ctrl.signals.iter().chain(ctrl.outputs.iter()));
-    let plant_named = |s: Sym| plant.signals.iter().chain(plant.states.iter().map(|x| &x.def)).find(|d| d.sym == s);
+    let plant_named = |s: Sym| {
+        plant
+            .signals
+            .iter()
+            .chain(plant.states.iter().map(|x| &x.def))
+            .find(|d| d.sym == s)
+    };
     let inits = |states: &[crate::spec::State]| -> Vec<Output> {
-        states.iter().map(|s| Output { expr: s.init, formula: s.init_formula.clone(), ..out(&s.def, Role::Init) }).collect()
+        states
+            .iter()
+            .map(|s| Output {
+                expr: s.init,
+                formula: s.init_formula.clone(),
+                ..out(&s.def, Role::Init)
+            })
+            .collect()
     };
     let with_inits = |mut defs: HashMap<Sym, Id>, states: &[crate::spec::State]| {
         defs.extend(states.iter().map(|s| (s.def.sym, s.init)));
@@ -276,7 +356,12 @@ fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
     };
     match b {
         Block::Reference => {
-            let o = spec.exports.iter().filter_map(|e| spec.reference.iter().find(|d| &d.name == e)).map(|d| out(d, Role::Export)).collect();
+            let o = spec
+                .exports
+                .iter()
+                .filter_map(|e| spec.reference.iter().find(|d| &d.name == e))
+                .map(|d| out(d, Role::Export))
+                .collect();
             (t, o, HashMap::new())
         }
         Block::Faults => {
@@ -285,25 +370,50 @@ fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
             ([t, vec![regime]].concat(), o, HashMap::new())
         }
         Block::Measure => {
-            let o = spec.measures.iter().filter_map(|&s| plant_named(s)).map(|d| named(g, d, Role::Measure)).collect();
+            let o = spec
+                .measures
+                .iter()
+                .filter_map(|&s| plant_named(s))
+                .map(|d| named(g, d, Role::Measure))
+                .collect();
             ([t, leader, pstates].concat(), o, plant_defs())
         }
         Block::Controller => {
-            let mut o: Vec<Output> = ctrl.outputs.iter().map(|d| named(g, d, Role::Output)).collect();
+            let mut o: Vec<Output> = ctrl
+                .outputs
+                .iter()
+                .map(|d| named(g, d, Role::Output))
+                .collect();
             o.extend(ctrl.states.iter().map(|s| out(&s.def, Role::Rate)));
             o.extend(ctrl.signals.iter().map(|d| named(g, d, Role::Signal)));
             o.extend(bound_outputs(&ctrl.signals));
             ([t, spec.measures.clone(), cstates].concat(), o, ctrl_defs())
         }
-        Block::ControllerInit => ([t, spec.measures.clone()].concat(), inits(&ctrl.states), with_inits(ctrl_defs(), &ctrl.states)),
+        Block::ControllerInit => (
+            [t, spec.measures.clone()].concat(),
+            inits(&ctrl.states),
+            with_inits(ctrl_defs(), &ctrl.states),
+        ),
         Block::Plant => {
-            let mut o: Vec<Output> = plant.states.iter().map(|s| out(&s.def, Role::Rate)).collect();
-            let exported: Vec<&Def> = spec.exports.iter().filter_map(|e| spec.graph.lookup(e).and_then(plant_named)).collect();
+            let mut o: Vec<Output> = plant
+                .states
+                .iter()
+                .map(|s| out(&s.def, Role::Rate))
+                .collect();
+            let exported: Vec<&Def> = spec
+                .exports
+                .iter()
+                .filter_map(|e| spec.graph.lookup(e).and_then(plant_named))
+                .collect();
             o.extend(exported.into_iter().map(|d| named(g, d, Role::Export)));
             o.extend(plant.signals.iter().map(|d| named(g, d, Role::Signal)));
             o.extend(bound_outputs(&plant.signals));
             ([t, leader, pstates, outs, chans].concat(), o, plant_defs())
         }
-        Block::PlantInit => (Vec::new(), inits(&plant.states), with_inits(plant_defs(), &plant.states)),
+        Block::PlantInit => (
+            Vec::new(),
+            inits(&plant.states),
+            with_inits(plant_defs(), &plant.states),
+        ),
     }
 }

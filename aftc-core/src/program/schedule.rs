@@ -42,7 +42,9 @@ impl Op {
         match self {
             Op::Const(_) | Op::Param(_) | Op::Input(_) => Vec::new(),
             Op::Neg(a) | Op::PowI(a, _) => vec![*a],
-            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) | Op::PowF(a, b) => vec![*a, *b],
+            Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) | Op::PowF(a, b) => {
+                vec![*a, *b]
+            }
             Op::Builtin(_, v) | Op::Call(_, v) => v.clone(),
             Op::Select(k, v) => std::iter::once(*k).chain(v.iter().copied()).collect(),
         }
@@ -95,7 +97,12 @@ impl Schedule {
         outputs: &[Output],
         defs: &HashMap<Sym, Id>,
     ) -> Result<Schedule, ProgramError> {
-        let index = |v: &[Sym]| v.iter().enumerate().map(|(i, &s)| (s, i)).collect::<HashMap<_, _>>();
+        let index = |v: &[Sym]| {
+            v.iter()
+                .enumerate()
+                .map(|(i, &s)| (s, i))
+                .collect::<HashMap<_, _>>()
+        };
         let mut b = Builder {
             g,
             params: index(params),
@@ -111,17 +118,33 @@ impl Schedule {
         let mut outs = vec![0; outputs.len()];
         for k in order {
             let o = &outputs[k];
-            let slot = b.slot(o.expr).map_err(|message| ProgramError { block, output: o.name.clone(), message })?;
+            let slot = b.slot(o.expr).map_err(|message| ProgramError {
+                block,
+                output: o.name.clone(),
+                message,
+            })?;
             b.steps[slot].uses += 1;
             outs[k] = slot;
         }
-        Ok(Schedule { steps: b.steps, outputs: outs })
+        Ok(Schedule {
+            steps: b.steps,
+            outputs: outs,
+        })
     }
 
     /// The user functions the steps call.
     #[must_use]
     pub fn calls(&self) -> Vec<FnId> {
-        self.steps.iter().filter_map(|s| if let Op::Call(f, _) = s.op { Some(f) } else { None }).collect()
+        self.steps
+            .iter()
+            .filter_map(|s| {
+                if let Op::Call(f, _) = s.op {
+                    Some(f)
+                } else {
+                    None
+                }
+            })
+            .collect()
     }
 }
 
@@ -130,7 +153,12 @@ impl Builder<'_> {
         for a in op.operands() {
             self.steps[a].uses += 1;
         }
-        self.steps.push(Step { node, op, names: Vec::new(), uses: 0 });
+        self.steps.push(Step {
+            node,
+            op,
+            names: Vec::new(),
+            uses: 0,
+        });
         let k = self.steps.len() - 1;
         self.memo.insert(node, k);
         k
@@ -153,7 +181,10 @@ impl Builder<'_> {
                 _ => Op::PowF(self.slot(a)?, self.slot(b)?),
             },
             Node::Call(f, args) => {
-                let a = args.iter().map(|&x| self.slot(x)).collect::<Result<Vec<_>, _>>()?;
+                let a = args
+                    .iter()
+                    .map(|&x| self.slot(x))
+                    .collect::<Result<Vec<_>, _>>()?;
                 match f {
                     Callee::Builtin(b) => Op::Builtin(b, a),
                     Callee::User(u) => Op::Call(u, a),
@@ -161,7 +192,12 @@ impl Builder<'_> {
             }
             Node::Select(k, bs) => {
                 let k = self.slot(k)?;
-                Op::Select(k, bs.iter().map(|&x| self.slot(x)).collect::<Result<Vec<_>, _>>()?)
+                Op::Select(
+                    k,
+                    bs.iter()
+                        .map(|&x| self.slot(x))
+                        .collect::<Result<Vec<_>, _>>()?,
+                )
             }
         };
         Ok(self.push(id, op))
@@ -175,10 +211,16 @@ impl Builder<'_> {
             return Ok(self.push(id, Op::Param(i)));
         }
         let Some(&def) = self.defs.get(&s) else {
-            return Err(format!("it needs `{}`, which is not available there", self.g.name(s)));
+            return Err(format!(
+                "it needs `{}`, which is not available there",
+                self.g.name(s)
+            ));
         };
         if !self.resolving.insert(s) {
-            return Err(format!("`{}` is defined through itself (a cycle of initial values or signals)", self.g.name(s)));
+            return Err(format!(
+                "`{}` is defined through itself (a cycle of initial values or signals)",
+                self.g.name(s)
+            ));
         }
         let k = self.slot(def)?;
         self.resolving.remove(&s);

@@ -93,7 +93,13 @@ pub fn powi(x: f64, n: i32) -> f64 {
 #[inline]
 #[must_use]
 pub fn abs(x: f64) -> f64 {
-    if x < 0.0 { -x } else if x.is_nan() { x } else { x + 0.0 }
+    if x < 0.0 {
+        -x
+    } else if x.is_nan() {
+        x
+    } else {
+        x + 0.0
+    }
 }
 
 /// Sign of `x`: `-1`, `0` (at `±0`) or `1`; NaN for NaN.
@@ -113,14 +119,26 @@ pub fn sign(x: f64) -> f64 {
 #[inline]
 #[must_use]
 pub fn min(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() { f64::NAN } else if a < b { a } else { b }
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else if a < b {
+        a
+    } else {
+        b
+    }
 }
 
 /// The larger of `a` and `b`; NaN if either is NaN.
 #[inline]
 #[must_use]
 pub fn max(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() { f64::NAN } else if a > b { a } else { b }
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else if a > b {
+        a
+    } else {
+        b
+    }
 }
 
 /// The branch a piecewise selection by an index value takes (e.g. the active fault

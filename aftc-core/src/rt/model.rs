@@ -75,6 +75,11 @@ pub trait Model {
     ///
     /// # Errors
     /// [`SizeError`] when a slice does not have the block's length.
-    fn eval(&self, block: Block, params: &[f64], inputs: &[f64], out: &mut [f64])
-    -> Result<(), SizeError>;
+    fn eval(
+        &self,
+        block: Block,
+        params: &[f64],
+        inputs: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SizeError>;
 }

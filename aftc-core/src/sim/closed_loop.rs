@@ -19,22 +19,37 @@ impl Formation {
     /// The formation of a spec.
     #[must_use]
     pub fn from_spec(spec: &crate::spec::Spec) -> Formation {
-        let leader = spec.leaders.iter().map(|&l| spec.follower_index(l)).collect();
-        Formation { robots: spec.followers.clone(), leader }
+        let leader = spec
+            .leaders
+            .iter()
+            .map(|&l| spec.follower_index(l))
+            .collect();
+        Formation {
+            robots: spec.followers.clone(),
+            leader,
+        }
     }
 
     /// `n` robots in a chain: robot 1 follows the reference, robot `k` follows `k-1`.
     #[must_use]
     pub fn chain(n: usize) -> Formation {
-        Formation { robots: (1..=n as u32).collect(), leader: (0..n).map(|k| k.checked_sub(1)).collect() }
+        Formation {
+            robots: (1..=n as u32).collect(),
+            leader: (0..n).map(|k| k.checked_sub(1)).collect(),
+        }
     }
 
     /// `n` robots in a balanced binary tree under the reference: robots 1, 2 follow the
     /// reference, robot `k ≥ 3` follows robot `⌊(k-1)/2⌋`.
     #[must_use]
     pub fn tree(n: usize) -> Formation {
-        let leader = (0..n).map(|k| if k < 2 { None } else { Some((k + 1) / 2 - 1) }).collect();
-        Formation { robots: (1..=n as u32).collect(), leader }
+        let leader = (0..n)
+            .map(|k| if k < 2 { None } else { Some(k / 2 - 1) })
+            .collect();
+        Formation {
+            robots: (1..=n as u32).collect(),
+            leader,
+        }
     }
 }
 
@@ -48,7 +63,14 @@ pub trait FaultSource: Sync {
     ///
     /// # Errors
     /// When the model rejects the slices.
-    fn channels(&self, robot: usize, t: f64, regime: usize, params: &[f64], out: &mut [f64]) -> Result<(), SizeError>;
+    fn channels(
+        &self,
+        robot: usize,
+        t: f64,
+        regime: usize,
+        params: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SizeError>;
 }
 
 /// The spec's own fault schedule, evaluated through the model's `faults` block.
@@ -66,8 +88,16 @@ impl FaultSource for SpecFaults<'_> {
     fn regime(&self, _: usize, t: f64) -> usize {
         self.faults.regime(t)
     }
-    fn channels(&self, _: usize, t: f64, regime: usize, params: &[f64], out: &mut [f64]) -> Result<(), SizeError> {
-        self.model.eval(Block::Faults, params, &[t, regime as f64], out)
+    fn channels(
+        &self,
+        _: usize,
+        t: f64,
+        regime: usize,
+        params: &[f64],
+        out: &mut [f64],
+    ) -> Result<(), SizeError> {
+        self.model
+            .eval(Block::Faults, params, &[t, regime as f64], out)
     }
 }
 
@@ -111,7 +141,11 @@ impl core::fmt::Display for Stop {
         match &self.kind {
             StopKind::NonFinite { value } => write!(f, "{at}: `{}` became {value}", self.signal),
             StopKind::LeftDomain { value, lo, hi } => {
-                write!(f, "{at}: `{}` = {value:.6} left its domain ({lo:.6}, {hi:.6})", self.signal)
+                write!(
+                    f,
+                    "{at}: `{}` = {value:.6} left its domain ({lo:.6}, {hi:.6})",
+                    self.signal
+                )
             }
             StopKind::Model(m) => write!(f, "{at}: {m}"),
         }
@@ -170,13 +204,25 @@ impl Loop<'_> {
     }
 
     fn stop(&self, t: f64, r: usize, signal: &str, kind: StopKind) -> Stop {
-        Stop { t, robot: self.formation.robots[r], signal: signal.to_string(), kind }
+        Stop {
+            t,
+            robot: self.formation.robots[r],
+            signal: signal.to_string(),
+            kind,
+        }
     }
 
     fn eval(&self, b: Block, t: f64, r: usize, input: &[f64], out: &mut [f64]) -> Result<(), Stop> {
-        self.model.eval(b, &self.params[r], input, out).map_err(|e| self.stop(t, r, b.name(), StopKind::Model(format!("{e:?}"))))?;
+        self.model
+            .eval(b, &self.params[r], input, out)
+            .map_err(|e| self.stop(t, r, b.name(), StopKind::Model(format!("{e:?}"))))?;
         match out.iter().position(|v| !v.is_finite()) {
-            Some(k) => Err(self.stop(t, r, self.layout.out_name(b, k), StopKind::NonFinite { value: out[k] })),
+            Some(k) => Err(self.stop(
+                t,
+                r,
+                self.layout.out_name(b, k),
+                StopKind::NonFinite { value: out[k] },
+            )),
             None => Ok(()),
         }
     }
@@ -208,7 +254,11 @@ impl Loop<'_> {
 
     fn check_domains(&self, t: f64, r: usize, s: &Scratch) -> Result<(), Stop> {
         for c in &self.layout.domains {
-            let out = if c.block == Block::Controller { &s.ctrl[r] } else { &s.plant[r] };
+            let out = if c.block == Block::Controller {
+                &s.ctrl[r]
+            } else {
+                &s.plant[r]
+            };
             let (v, lo, hi) = (out[c.value], out[c.lo], out[c.hi]);
             if !(v > lo && v < hi) {
                 return Err(self.stop(t, r, &c.name, StopKind::LeftDomain { value: v, lo, hi }));
@@ -218,7 +268,14 @@ impl Loop<'_> {
     }
 
     /// Controller and plant of robot `r` at `t` (its measurements already in `s`).
-    fn robot(&self, t: f64, r: usize, regime: usize, x: &[f64], s: &mut Scratch) -> Result<(), Stop> {
+    fn robot(
+        &self,
+        t: f64,
+        r: usize,
+        regime: usize,
+        x: &[f64],
+        s: &mut Scratch,
+    ) -> Result<(), Stop> {
         let l = self.layout;
         let (px, cx) = x.split_at(l.n_plant);
         s.input.clear();
@@ -229,7 +286,9 @@ impl Loop<'_> {
         let res = self.eval(Block::Controller, t, r, &s.input, &mut c);
         s.ctrl[r] = c;
         res?;
-        self.faults.channels(r, t, regime, &self.params[r], &mut s.chan[r]).map_err(|e| self.stop(t, r, "faults", StopKind::Model(format!("{e:?}"))))?;
+        self.faults
+            .channels(r, t, regime, &self.params[r], &mut s.chan[r])
+            .map_err(|e| self.stop(t, r, "faults", StopKind::Model(format!("{e:?}"))))?;
         s.input.clear();
         s.input.push(t);
         s.input.extend_from_slice(&s.leader);
@@ -247,7 +306,14 @@ impl Loop<'_> {
     ///
     /// # Errors
     /// [`Stop`] at the first non-finite value or domain violation.
-    pub fn rhs(&self, t: f64, regimes: &[usize], x: &[f64], dx: &mut [f64], s: &mut Scratch) -> Result<(), Stop> {
+    pub fn rhs(
+        &self,
+        t: f64,
+        regimes: &[usize],
+        x: &[f64],
+        dx: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<(), Stop> {
         let l = self.layout;
         let n = l.n_states();
         let mut reference = std::mem::take(&mut s.reference);
@@ -269,7 +335,13 @@ impl Loop<'_> {
     ///
     /// # Errors
     /// [`Stop`] when an initial value is non-finite or starts outside its domain.
-    pub fn init(&self, t0: f64, regimes: &[usize], x: &mut [f64], s: &mut Scratch) -> Result<(), Stop> {
+    pub fn init(
+        &self,
+        t0: f64,
+        regimes: &[usize],
+        x: &mut [f64],
+        s: &mut Scratch,
+    ) -> Result<(), Stop> {
         let l = self.layout;
         let n = l.n_states();
         let mut reference = std::mem::take(&mut s.reference);
@@ -283,7 +355,13 @@ impl Loop<'_> {
             s.input.clear();
             s.input.push(t0);
             s.input.extend_from_slice(&s.meas[r]);
-            self.eval(Block::ControllerInit, t0, r, &s.input.clone(), &mut xr[l.n_plant..])?;
+            self.eval(
+                Block::ControllerInit,
+                t0,
+                r,
+                &s.input.clone(),
+                &mut xr[l.n_plant..],
+            )?;
             self.robot(t0, r, regimes[r], xr, s)?;
         }
         Ok(())

@@ -29,24 +29,53 @@ impl State<'_, '_> {
 }
 
 /// Runs the loop to `settings.t_end`, recording into `obs`.
-pub fn run(lp: &Loop<'_>, settings: &Settings, obs: &mut Observer<'_>, progress: &mut dyn FnMut(f64)) -> Result<Run, SimError> {
+pub fn run(
+    lp: &Loop<'_>,
+    settings: &Settings,
+    obs: &mut Observer<'_>,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Run, SimError> {
     let n = lp.robots() * lp.layout.n_states();
-    let mut st = State { lp, s: lp.scratch(), regimes: vec![0; lp.robots()], evals: 0 };
+    let mut st = State {
+        lp,
+        s: lp.scratch(),
+        regimes: vec![0; lp.robots()],
+        evals: 0,
+    };
     let mut x = vec![0.0; n];
     st.set_regimes(0.0);
-    lp.init(0.0, &st.regimes, &mut x, &mut st.s).map_err(|e| SimError::Initial(e.to_string()))?;
+    lp.init(0.0, &st.regimes, &mut x, &mut st.s)
+        .map_err(|e| SimError::Initial(e.to_string()))?;
     if let Some(m) = obs_initial_violation(obs, &x, &st.s) {
         return Err(SimError::Initial(m));
     }
     let mut breaks = lp.faults.switches(settings.t_end);
     breaks.retain(|&b| b > 0.0 && b < settings.t_end);
     breaks.push(settings.t_end);
-    let mut run = Run { trace: Default::default(), summary: Default::default(), stop: None, t: 0.0, x: Vec::new(), steps: 0, rejected: 0, evals: 0 };
+    let mut run = Run {
+        trace: Default::default(),
+        summary: Default::default(),
+        stop: None,
+        t: 0.0,
+        x: Vec::new(),
+        steps: 0,
+        rejected: 0,
+        evals: 0,
+    };
     let result = match settings.integrator {
-        Integrator::Rk4 { dt } => rk4(&mut st, &mut x, dt, &breaks, settings, obs, progress, &mut run),
-        Integrator::Dopri5 { rtol, atol, h_max } => {
-            dopri5(&mut st, &mut x, (rtol, atol, h_max), &breaks, settings, obs, progress, &mut run)
-        }
+        Integrator::Rk4 { dt } => rk4(
+            &mut st, &mut x, dt, &breaks, settings, obs, progress, &mut run,
+        ),
+        Integrator::Dopri5 { rtol, atol, h_max } => dopri5(
+            &mut st,
+            &mut x,
+            (rtol, atol, h_max),
+            &breaks,
+            settings,
+            obs,
+            progress,
+            &mut run,
+        ),
     };
     if let Err(stop) = result {
         run.stop = Some(stop);
@@ -60,12 +89,23 @@ pub fn run(lp: &Loop<'_>, settings: &Settings, obs: &mut Observer<'_>, progress:
 fn obs_initial_violation(obs: &mut Observer<'_>, x: &[f64], s: &Scratch) -> Option<String> {
     obs.observe(0.0, x, s, false);
     let bad = obs.summary.margins.iter().find(|m| !m.kept)?;
-    Some(format!("robot {}: `{}` is outside its {} at t = 0 (margin {:.6})", bad.robot, bad.signal, bad.kind, bad.tightest.value))
+    Some(format!(
+        "robot {}: `{}` is outside its {} at t = 0 (margin {:.6})",
+        bad.robot, bad.signal, bad.kind, bad.tightest.value
+    ))
 }
 
 /// Observes at `t` (the scratch holds the evaluation at `(t, x)`), with a trace row when
 /// `t` reaches the next output time.
-fn record(obs: &mut Observer<'_>, t: f64, x: &[f64], s: &Scratch, next_out: &mut f64, every: f64, progress: &mut dyn FnMut(f64)) {
+fn record(
+    obs: &mut Observer<'_>,
+    t: f64,
+    x: &[f64],
+    s: &Scratch,
+    next_out: &mut f64,
+    every: f64,
+    progress: &mut dyn FnMut(f64),
+) {
     let row = t >= *next_out - EPS * every;
     if row {
         *next_out += every;
@@ -78,7 +118,11 @@ fn record(obs: &mut Observer<'_>, t: f64, x: &[f64], s: &Scratch, next_out: &mut
 /// break (a fault switch, the horizon) if that comes first.
 fn next_time(t: f64, dt: f64, breaks: &[f64]) -> f64 {
     let grid = ((t / dt + EPS).floor() + 1.0) * dt;
-    let brk = breaks.iter().copied().find(|&b| b > t + EPS * dt).unwrap_or(f64::INFINITY);
+    let brk = breaks
+        .iter()
+        .copied()
+        .find(|&b| b > t + EPS * dt)
+        .unwrap_or(f64::INFINITY);
     if grid > brk - EPS * dt { brk } else { grid }
 }
 
@@ -94,7 +138,13 @@ fn rk4(
     run: &mut Run,
 ) -> Result<(), Stop> {
     let n = x.len();
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
     let mut next_out = 0.0;
     let mut t = 0.0;
     while t < settings.t_end - EPS * dt {
@@ -137,14 +187,51 @@ const A: [[f64; 6]; 7] = [
     [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
     [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
     [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    [
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+        0.0,
+        0.0,
+    ],
+    [
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+        0.0,
+    ],
+    [
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
 ];
 /// Fifth-order weights (the last row of `A`, plus 0 for stage 7).
-const B5: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+const B5: [f64; 7] = [
+    35.0 / 384.0,
+    0.0,
+    500.0 / 1113.0,
+    125.0 / 192.0,
+    -2187.0 / 6784.0,
+    11.0 / 84.0,
+    0.0,
+];
 /// Fourth-order weights.
-const B4: [f64; 7] = [5179.0 / 57600.0, 0.0, 7571.0 / 16695.0, 393.0 / 640.0, -92097.0 / 339200.0, 187.0 / 2100.0, 1.0 / 40.0];
+const B4: [f64; 7] = [
+    5179.0 / 57600.0,
+    0.0,
+    7571.0 / 16695.0,
+    393.0 / 640.0,
+    -92097.0 / 339200.0,
+    187.0 / 2100.0,
+    1.0 / 40.0,
+];
 
 /// Buffers of the Dormand–Prince stages.
 struct Stages {
@@ -155,19 +242,25 @@ struct Stages {
 
 /// One Dormand–Prince step of size `h` from `(t, x)`; `b.k[0]` must hold `f(t, x)`.
 /// Writes the fifth-order solution into `b.x5` and returns the scaled error norm.
-fn dp_step(st: &mut State<'_, '_>, t: f64, x: &[f64], h: f64, b: &mut Stages, (rtol, atol): (f64, f64)) -> Result<f64, Stop> {
-    let n = x.len();
+fn dp_step(
+    st: &mut State<'_, '_>,
+    t: f64,
+    x: &[f64],
+    h: f64,
+    b: &mut Stages,
+    (rtol, atol): (f64, f64),
+) -> Result<f64, Stop> {
     for s in 1..7 {
-        for i in 0..n {
-            b.tmp[i] = x[i] + h * (0..s).map(|j| A[s][j] * b.k[j][i]).sum::<f64>();
+        for (i, (tmp, &xi)) in b.tmp.iter_mut().zip(x).enumerate() {
+            *tmp = xi + h * (0..s).map(|j| A[s][j] * b.k[j][i]).sum::<f64>();
         }
         st.f(t + C[s] * h, &b.tmp, &mut b.k[s])?;
     }
     let mut err = 0.0f64;
-    for i in 0..n {
-        b.x5[i] = x[i] + h * (0..7).map(|j| B5[j] * b.k[j][i]).sum::<f64>();
+    for (i, (x5, &xi)) in b.x5.iter_mut().zip(x).enumerate() {
+        *x5 = xi + h * (0..7).map(|j| B5[j] * b.k[j][i]).sum::<f64>();
         let e = h * (0..7).map(|j| (B5[j] - B4[j]) * b.k[j][i]).sum::<f64>();
-        let scale = atol + rtol * x[i].abs().max(b.x5[i].abs());
+        let scale = atol + rtol * xi.abs().max(x5.abs());
         err = err.max((e / scale).abs());
     }
     Ok(err)
@@ -186,7 +279,11 @@ fn dopri5(
 ) -> Result<(), Stop> {
     let (rtol, atol, h_max) = tol;
     let n = x.len();
-    let mut b = Stages { k: vec![vec![0.0; n]; 7], tmp: vec![0.0; n], x5: vec![0.0; n] };
+    let mut b = Stages {
+        k: vec![vec![0.0; n]; 7],
+        tmp: vec![0.0; n],
+        x5: vec![0.0; n],
+    };
     let (mut t, mut h, mut next_out) = (0.0, h_max.min(1e-3), 0.0);
     for &piece_end in breaks {
         st.set_regimes(0.5 * (t + piece_end));
@@ -203,7 +300,11 @@ fn dopri5(
                 t = if clipped { target } else { t + h_try };
                 x.copy_from_slice(&b.x5);
                 run.steps += 1;
-                h = if clipped && factor >= 1.0 { h.max(h_try * factor) } else { h_try * factor };
+                h = if clipped && factor >= 1.0 {
+                    h.max(h_try * factor)
+                } else {
+                    h_try * factor
+                };
             } else {
                 run.rejected += 1;
                 h = h_try * factor;

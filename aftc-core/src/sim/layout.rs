@@ -80,7 +80,13 @@ fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
         .filter_map(|(k, o)| {
             let value = p.output_index(b, &o.name, Role::Signal)?;
             let up = p.output_index(b, &o.name, hi)?;
-            Some(Check { name: o.name.clone(), block: b, value, lo: k, hi: up })
+            Some(Check {
+                name: o.name.clone(),
+                block: b,
+                value,
+                lo: k,
+                hi: up,
+            })
         })
         .collect()
 }
@@ -89,9 +95,18 @@ impl Layout {
     /// Resolves the tables of `spec`'s program.
     #[must_use]
     pub fn new(spec: &Spec, p: &Program) -> Layout {
-        let state_names: Vec<String> =
-            spec.plant.states.iter().chain(spec.controller.states.iter()).map(|s| s.def.name.clone()).collect();
-        let leader_map = spec.leader_inputs.iter().map(|(_, r)| spec.exports.iter().position(|e| e == r).unwrap_or(0)).collect();
+        let state_names: Vec<String> = spec
+            .plant
+            .states
+            .iter()
+            .chain(spec.controller.states.iter())
+            .map(|s| s.def.name.clone())
+            .collect();
+        let leader_map = spec
+            .leader_inputs
+            .iter()
+            .map(|(_, r)| spec.exports.iter().position(|e| e == r).unwrap_or(0))
+            .collect();
         let mut domains = checks(p, Block::Controller, Role::DomainLo, Role::DomainHi);
         domains.extend(checks(p, Block::Plant, Role::DomainLo, Role::DomainHi));
         let mut bounds = checks(p, Block::Controller, Role::BoundLo, Role::BoundHi);
@@ -106,8 +121,20 @@ impl Layout {
             n_channels: spec.faults.channels.len(),
             ctrl_rates: roles(p, Block::Controller, Role::Rate),
             plant_exports: roles(p, Block::Plant, Role::Export),
-            out_len: Block::ALL.iter().map(|&b| p.block(b).outputs.len()).collect(),
-            out_names: Block::ALL.iter().map(|&b| p.block(b).outputs.iter().map(|o| o.role.field(&o.name)).collect()).collect(),
+            out_len: Block::ALL
+                .iter()
+                .map(|&b| p.block(b).outputs.len())
+                .collect(),
+            out_names: Block::ALL
+                .iter()
+                .map(|&b| {
+                    p.block(b)
+                        .outputs
+                        .iter()
+                        .map(|o| o.role.field(&o.name))
+                        .collect()
+                })
+                .collect(),
             domains,
             bounds,
             state_names,
@@ -133,16 +160,19 @@ impl Layout {
         self.out_names[i].get(k).map_or("?", String::as_str)
     }
 
-    /// Where the per-robot value `name` is found (a state first, then a signal).
+    /// Where the per-robot value `name` is found: a state, or an output of the controller
+    /// or plant block by its field name (`z_l`, `tau_v`, `z_l_bound_hi`, `d_vhat`, …).
     #[must_use]
-    pub fn source(&self, p: &Program, name: &str) -> Option<Source> {
+    pub fn source(&self, name: &str) -> Option<Source> {
         if let Some(k) = self.state_names.iter().position(|n| n == name) {
             return Some(Source::State(k));
         }
-        let find = |b, role| p.output_index(b, name, role);
-        find(Block::Controller, Role::Output)
-            .or_else(|| find(Block::Controller, Role::Signal))
+        let find = |b| {
+            let i = Block::ALL.iter().position(|&x| x == b)?;
+            self.out_names[i].iter().position(|n| n == name)
+        };
+        find(Block::Controller)
             .map(Source::Controller)
-            .or_else(|| find(Block::Plant, Role::Signal).map(Source::Plant))
+            .or_else(|| find(Block::Plant).map(Source::Plant))
     }
 }

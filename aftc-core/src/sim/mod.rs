@@ -26,7 +26,7 @@ pub use closed_loop::{FaultSource, Formation, Loop, Scratch, SpecFaults, Stop, S
 pub use layout::{Check, Layout, Source};
 pub use observe::{Extreme, Margin, Observer, Range, Summary, Trace};
 
-use crate::program::Program;
+use crate::program::{Program, Role};
 use crate::rt::Model;
 use crate::spec::Spec;
 
@@ -65,11 +65,36 @@ pub struct Settings {
 }
 
 impl Settings {
-    /// The defaults of the spec's `[simulation]` section (RK4).
+    /// The defaults of the spec's `[simulation]` section (RK4). The trace records the
+    /// section's names and, for each of them that has a domain or a bound, its ends
+    /// (`z_l_bound_lo`, `z_l_bound_hi`, …).
     #[must_use]
     pub fn from_spec(spec: &Spec) -> Settings {
         let d = &spec.simulation;
-        Settings { t_end: d.t_end, integrator: Integrator::Rk4 { dt: d.dt }, output: d.output, transient: d.transient, trace: d.trace.clone() }
+        let mut trace = d.trace.clone();
+        let defs = spec
+            .controller
+            .signals
+            .iter()
+            .chain(spec.plant.signals.iter());
+        for def in defs.filter(|def| d.trace.contains(&def.name)) {
+            let ends = [
+                (&def.domain, Role::DomainLo, Role::DomainHi),
+                (&def.bound, Role::BoundLo, Role::BoundHi),
+            ];
+            for (b, lo, hi) in ends {
+                if b.is_some() {
+                    trace.extend([lo.field(&def.name), hi.field(&def.name)]);
+                }
+            }
+        }
+        Settings {
+            t_end: d.t_end,
+            integrator: Integrator::Rk4 { dt: d.dt },
+            output: d.output,
+            transient: d.transient,
+            trace,
+        }
     }
 }
 
@@ -98,7 +123,9 @@ pub struct Run {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
     /// The model was built from another spec (or another version of it).
-    #[error("the model does not match the spec (fingerprints {model:#x} and {spec:#x}): rebuild it from this spec")]
+    #[error(
+        "the model does not match the spec (fingerprints {model:#x} and {spec:#x}): rebuild it from this spec"
+    )]
     Fingerprint {
         /// The model's fingerprint.
         model: u64,
@@ -128,9 +155,14 @@ pub fn simulate(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Run, SimError> {
     let prog = Program::new(spec)?;
-    let faults = SpecFaults { faults: &spec.faults, model };
+    let faults = SpecFaults {
+        faults: &spec.faults,
+        model,
+    };
     let formation = Formation::from_spec(spec);
-    simulate_with(spec, &prog, model, &formation, params, &faults, settings, progress)
+    simulate_with(
+        spec, &prog, model, &formation, params, &faults, settings, progress,
+    )
 }
 
 /// Simulates any formation with any fault source.
@@ -149,12 +181,27 @@ pub fn simulate_with(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Run, SimError> {
     if model.fingerprint() != prog.fingerprint() {
-        return Err(SimError::Fingerprint { model: model.fingerprint(), spec: prog.fingerprint() });
+        return Err(SimError::Fingerprint {
+            model: model.fingerprint(),
+            spec: prog.fingerprint(),
+        });
     }
     check_settings(settings, formation, params)?;
     let layout = Layout::new(spec, prog);
-    let lp = Loop { model, layout: &layout, formation, params, faults };
-    let mut obs = Observer::new(prog, &layout, &formation.robots, &settings.trace, settings.transient).map_err(SimError::Setting)?;
+    let lp = Loop {
+        model,
+        layout: &layout,
+        formation,
+        params,
+        faults,
+    };
+    let mut obs = Observer::new(
+        &layout,
+        &formation.robots,
+        &settings.trace,
+        settings.transient,
+    )
+    .map_err(SimError::Setting)?;
     let mut run = integrate::run(&lp, settings, &mut obs, progress)?;
     run.trace = obs.trace;
     run.summary = obs.summary;
@@ -164,17 +211,31 @@ pub fn simulate_with(
 fn check_settings(s: &Settings, f: &Formation, params: &[Vec<f64>]) -> Result<(), SimError> {
     let bad = |m: String| Err(SimError::Setting(m));
     if !(s.t_end > 0.0 && s.t_end.is_finite()) {
-        return bad(format!("the horizon must be positive, found t_end = {}", s.t_end));
+        return bad(format!(
+            "the horizon must be positive, found t_end = {}",
+            s.t_end
+        ));
     }
-    if !(s.output > 0.0) {
-        return bad(format!("the output interval must be positive, found {}", s.output));
+    if s.output.is_nan() || s.output <= 0.0 {
+        return bad(format!(
+            "the output interval must be positive, found {}",
+            s.output
+        ));
     }
     match s.integrator {
-        Integrator::Rk4 { dt } if !(dt > 0.0 && dt <= s.t_end) => bad(format!("dt must be positive and at most t_end, found dt = {dt}")),
+        Integrator::Rk4 { dt } if !(dt > 0.0 && dt <= s.t_end) => bad(format!(
+            "dt must be positive and at most t_end, found dt = {dt}"
+        )),
         Integrator::Dopri5 { rtol, atol, h_max } if !(rtol > 0.0 && atol > 0.0 && h_max > 0.0) => {
-            bad(format!("tolerances and h_max must be positive, found rtol = {rtol}, atol = {atol}, h_max = {h_max}"))
+            bad(format!(
+                "tolerances and h_max must be positive, found rtol = {rtol}, atol = {atol}, h_max = {h_max}"
+            ))
         }
-        _ if params.len() != f.robots.len() => bad(format!("{} robots but {} parameter rows", f.robots.len(), params.len())),
+        _ if params.len() != f.robots.len() => bad(format!(
+            "{} robots but {} parameter rows",
+            f.robots.len(),
+            params.len()
+        )),
         _ => Ok(()),
     }
 }

@@ -4,7 +4,6 @@
 
 use super::closed_loop::Scratch;
 use super::layout::{Check, Layout, Source};
-use crate::program::Program;
 use crate::rt::Block;
 use std::io::Write;
 
@@ -21,7 +20,11 @@ pub struct Extreme {
 
 impl Extreme {
     fn start(value: f64) -> Self {
-        Extreme { value, t: f64::NAN, robot: 0 }
+        Extreme {
+            value,
+            t: f64::NAN,
+            robot: 0,
+        }
     }
 }
 
@@ -120,14 +123,24 @@ pub struct Observer<'a> {
 }
 
 fn range(name: &str, robot: u32) -> Range {
-    Range { name: name.to_string(), robot, min: f64::INFINITY, max: f64::NEG_INFINITY, max_abs: Extreme::start(0.0) }
+    Range {
+        name: name.to_string(),
+        robot,
+        min: f64::INFINITY,
+        max: f64::NEG_INFINITY,
+        max_abs: Extreme::start(0.0),
+    }
 }
 
 fn update(r: &mut Range, v: f64, t: f64) {
     r.min = r.min.min(v);
     r.max = r.max.max(v);
     if v.abs() > r.max_abs.value {
-        r.max_abs = Extreme { value: v.abs(), t, robot: r.robot };
+        r.max_abs = Extreme {
+            value: v.abs(),
+            t,
+            robot: r.robot,
+        };
     }
 }
 
@@ -136,12 +149,21 @@ impl<'a> Observer<'a> {
     ///
     /// # Errors
     /// The first trace name that is not a per-robot value.
-    pub fn new(prog: &Program, layout: &'a Layout, robots: &'a [u32], trace: &[String], transient: f64) -> Result<Self, String> {
+    pub fn new(
+        layout: &'a Layout,
+        robots: &'a [u32],
+        trace: &[String],
+        transient: f64,
+    ) -> Result<Self, String> {
         let mut sources = Vec::new();
         let mut columns = vec!["t".to_string()];
         for &r in robots {
             for name in trace {
-                sources.push(layout.source(prog, name).ok_or_else(|| format!("`{name}` is not a per-robot value"))?);
+                sources.push(
+                    layout
+                        .source(name)
+                        .ok_or_else(|| format!("`{name}` is not a per-robot value"))?,
+                );
                 columns.push(format!("{name}_{r}"));
             }
         }
@@ -151,14 +173,38 @@ impl<'a> Observer<'a> {
             for (kind, checks) in kinds {
                 for c in checks.iter() {
                     let tightest = Extreme::start(f64::INFINITY);
-                    summary.margins.push(Margin { signal: c.name.clone(), kind, robot: r, kept: true, tightest, relative: f64::NAN, max_abs_after_transient: 0.0 });
+                    summary.margins.push(Margin {
+                        signal: c.name.clone(),
+                        kind,
+                        robot: r,
+                        kept: true,
+                        tightest,
+                        relative: f64::NAN,
+                        max_abs_after_transient: 0.0,
+                    });
                 }
             }
             let ctrl = Block::Controller;
-            summary.outputs.extend((0..layout.n_outputs).map(|k| range(layout.out_name(ctrl, k), r)));
-            summary.states.extend(layout.state_names[layout.n_plant..].iter().map(|n| range(n, r)));
+            summary
+                .outputs
+                .extend((0..layout.n_outputs).map(|k| range(layout.out_name(ctrl, k), r)));
+            summary.states.extend(
+                layout.state_names[layout.n_plant..]
+                    .iter()
+                    .map(|n| range(n, r)),
+            );
         }
-        Ok(Observer { layout, robots, sources, transient, trace: Trace { columns, data: Vec::new() }, summary })
+        Ok(Observer {
+            layout,
+            robots,
+            sources,
+            transient,
+            trace: Trace {
+                columns,
+                data: Vec::new(),
+            },
+            summary,
+        })
     }
 
     /// Records the state `x` at `t` (with `s` evaluated there); `row` adds a trace row.
@@ -173,10 +219,18 @@ impl<'a> Observer<'a> {
                 margin(m, c, s, r, t, t >= self.transient);
             }
             for k in 0..l.n_outputs {
-                update(&mut self.summary.outputs[r * l.n_outputs + k], s.ctrl[r][k], t);
+                update(
+                    &mut self.summary.outputs[r * l.n_outputs + k],
+                    s.ctrl[r][k],
+                    t,
+                );
             }
             for k in 0..l.n_ctrl {
-                update(&mut self.summary.states[r * l.n_ctrl + k], x[r * n + l.n_plant + k], t);
+                update(
+                    &mut self.summary.states[r * l.n_ctrl + k],
+                    x[r * n + l.n_plant + k],
+                    t,
+                );
             }
         }
         if row {
@@ -195,14 +249,22 @@ impl<'a> Observer<'a> {
 }
 
 fn margin(m: &mut Margin, c: &Check, s: &Scratch, r: usize, t: f64, after: bool) {
-    let out = if c.block == Block::Controller { &s.ctrl[r] } else { &s.plant[r] };
+    let out = if c.block == Block::Controller {
+        &s.ctrl[r]
+    } else {
+        &s.plant[r]
+    };
     let (v, lo, hi) = (out[c.value], out[c.lo], out[c.hi]);
     let d = (v - lo).min(hi - v);
-    if !(d > 0.0) {
+    if d.is_nan() || d <= 0.0 {
         m.kept = false;
     }
     if d < m.tightest.value || m.tightest.t.is_nan() {
-        m.tightest = Extreme { value: d, t, robot: m.robot };
+        m.tightest = Extreme {
+            value: d,
+            t,
+            robot: m.robot,
+        };
         m.relative = d / (hi - lo);
     }
     if after {

@@ -23,7 +23,12 @@ impl<'a> Field<'a> {
     #[must_use]
     pub fn root(doc: &'a Spanned<DeValue<'a>>, src: &'a Source) -> Self {
         let s = doc.span();
-        Field { value: doc.get_ref(), span: (s.start, s.end), src, path: String::new() }
+        Field {
+            value: doc.get_ref(),
+            span: (s.start, s.end),
+            src,
+            path: String::new(),
+        }
     }
 
     /// The byte range.
@@ -35,7 +40,11 @@ impl<'a> Field<'a> {
     /// The dotted path of this field (`(root)` for the document).
     #[must_use]
     pub fn path(&self) -> &str {
-        if self.path.is_empty() { "(root)" } else { &self.path }
+        if self.path.is_empty() {
+            "(root)"
+        } else {
+            &self.path
+        }
     }
 
     /// An error at this field.
@@ -53,7 +62,9 @@ impl<'a> Field<'a> {
     /// # Errors
     /// When the value is not a table.
     pub fn table(&self) -> Result<&'a DeTable<'a>, SpecError> {
-        self.value.as_table().ok_or_else(|| self.expected("a table"))
+        self.value
+            .as_table()
+            .ok_or_else(|| self.expected("a table"))
     }
 
     /// The entries of a table, in file order, as (key, key span, field).
@@ -70,7 +81,12 @@ impl<'a> Field<'a> {
                 Entry {
                     key: k.get_ref().as_ref(),
                     key_span: ks.start..ks.end,
-                    field: Field { value: v.get_ref(), span: (vs.start, vs.end), src: self.src, path },
+                    field: Field {
+                        value: v.get_ref(),
+                        span: (vs.start, vs.end),
+                        src: self.src,
+                        path,
+                    },
                 }
             })
             .collect())
@@ -90,7 +106,12 @@ impl<'a> Field<'a> {
     /// When the value is not a finite number.
     pub fn number(&self) -> Result<f64, SpecError> {
         let v = match self.value {
-            DeValue::Integer(i) => i.as_str().replace('_', "").parse::<i64>().ok().map(|i| i as f64),
+            DeValue::Integer(i) => i
+                .as_str()
+                .replace('_', "")
+                .parse::<i64>()
+                .ok()
+                .map(|i| i as f64),
             DeValue::Float(f) => f.as_str().replace('_', "").parse::<f64>().ok(),
             _ => None,
         };
@@ -106,13 +127,21 @@ impl<'a> Field<'a> {
     /// # Errors
     /// When the value is not an array.
     pub fn items(&self) -> Result<Vec<Field<'a>>, SpecError> {
-        let a = self.value.as_array().ok_or_else(|| self.expected("an array"))?;
+        let a = self
+            .value
+            .as_array()
+            .ok_or_else(|| self.expected("an array"))?;
         Ok(a.iter()
             .enumerate()
             .map(|(i, v)| {
                 let s = v.span();
                 let path = format!("{}[{i}]", self.path());
-                Field { value: v.get_ref(), span: (s.start, s.end), src: self.src, path }
+                Field {
+                    value: v.get_ref(),
+                    span: (s.start, s.end),
+                    src: self.src,
+                    path,
+                }
             })
             .collect())
     }
@@ -123,10 +152,22 @@ impl<'a> Field<'a> {
     /// When the value is neither.
     pub fn formula(&self) -> Result<Formula, SpecError> {
         if let Some(s) = self.value.as_str() {
-            return Ok(Formula { text: s.to_string(), offset: self.text_offset(s), field: self.path().to_string(), whole: self.range() });
+            return Ok(Formula {
+                text: s.to_string(),
+                offset: self.text_offset(s),
+                field: self.path().to_string(),
+                whole: self.range(),
+            });
         }
-        let v = self.number().map_err(|_| self.expected("a formula (a string such as \"2*x\") or a number"))?;
-        Ok(Formula { text: crate::expr::format_num(v), offset: None, field: self.path().to_string(), whole: self.range() })
+        let v = self
+            .number()
+            .map_err(|_| self.expected("a formula (a string such as \"2*x\") or a number"))?;
+        Ok(Formula {
+            text: crate::expr::format_num(v),
+            offset: None,
+            field: self.path().to_string(),
+            whole: self.range(),
+        })
     }
 
     /// Where the string's text starts in the file, when it stands there verbatim.
@@ -180,13 +221,22 @@ impl Formula {
 
     /// An error at `span` inside the formula.
     #[must_use]
-    pub fn error(&self, src: &Source, span: &Range<usize>, message: impl Into<String>) -> SpecError {
+    pub fn error(
+        &self,
+        src: &Source,
+        span: &Range<usize>,
+        message: impl Into<String>,
+    ) -> SpecError {
         src.error(self.file_range(span), &self.field, message)
     }
 }
 
 fn join(path: &str, key: &str) -> String {
-    if path.is_empty() { key.to_string() } else { format!("{path}.{key}") }
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
 }
 
 /// Looks up fields of a table by name and rejects keys it does not know.
@@ -205,15 +255,25 @@ impl<'a> Fields<'a> {
         if let Some(e) = entries.iter().find(|e| !known.contains(&e.key)) {
             let hint = super::error::suggest(e.key, known.iter().copied());
             let list = known.join("`, `");
-            return Err(owner.src.error(e.key_span.clone(), e.field.path(), format!("unknown field `{}`{hint}; expected one of `{list}`", e.key)));
+            return Err(owner.src.error(
+                e.key_span.clone(),
+                e.field.path(),
+                format!("unknown field `{}`{hint}; expected one of `{list}`", e.key),
+            ));
         }
-        Ok(Fields { entries, owner: owner.clone() })
+        Ok(Fields {
+            entries,
+            owner: owner.clone(),
+        })
     }
 
     /// The field `key`, if present.
     #[must_use]
     pub fn get(&self, key: &str) -> Option<Field<'a>> {
-        self.entries.iter().find(|e| e.key == key).map(|e| e.field.clone())
+        self.entries
+            .iter()
+            .find(|e| e.key == key)
+            .map(|e| e.field.clone())
     }
 
     /// The field `key`, or an error naming it as missing.
@@ -221,6 +281,7 @@ impl<'a> Fields<'a> {
     /// # Errors
     /// When the field is absent.
     pub fn req(&self, key: &str) -> Result<Field<'a>, SpecError> {
-        self.get(key).ok_or_else(|| self.owner.error(format!("missing required field `{key}`")))
+        self.get(key)
+            .ok_or_else(|| self.owner.error(format!("missing required field `{key}`")))
     }
 }

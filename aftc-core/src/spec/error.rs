@@ -83,6 +83,9 @@ pub fn distance(a: &str, b: &str) -> usize {
 /// ` (did you mean `x`?)` for the closest of `names` to `name`, if one is close.
 #[must_use]
 pub fn suggest<'a>(name: &str, names: impl Iterator<Item = &'a str>) -> String {
-    let best = names.map(|n| (distance(name, n), n)).filter(|&(d, _)| d <= 2).min();
+    let best = names
+        .map(|n| (distance(name, n), n))
+        .filter(|&(d, _)| d <= 2)
+        .min();
     best.map_or(String::new(), |(_, n)| format!(" (did you mean `{n}`?)"))
 }

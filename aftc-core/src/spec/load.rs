@@ -13,11 +13,15 @@ use std::collections::{HashMap, HashSet};
 
 mod claims;
 mod faults;
+mod figures;
 mod fuzzy;
 mod items;
 mod params;
 
 use items::Item;
+
+/// The plant's leader inputs (local symbol, leader's name) and the names robots export.
+type LeaderInputs = (Vec<(crate::expr::Sym, String)>, Vec<String>);
 
 /// The loader's state: the source, the graph being built and the namespace.
 pub(super) struct Cx<'s> {
@@ -27,8 +31,19 @@ pub(super) struct Cx<'s> {
 }
 
 const TOP: &[&str] = &[
-    "meta", "formation", "params", "functions", "reference", "plant", "faults", "controller", "modes", "requires",
-    "simulation", "claims",
+    "meta",
+    "formation",
+    "params",
+    "functions",
+    "reference",
+    "plant",
+    "faults",
+    "controller",
+    "modes",
+    "requires",
+    "simulation",
+    "figures",
+    "claims",
 ];
 
 /// Kinds the plant's formulas may use.
@@ -48,13 +63,21 @@ const CTRL_KINDS: &[Kind] = &[Kind::Time, Kind::Param, Kind::CtrlState, Kind::Ct
 pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
     let table = toml::de::DeTable::parse(&source.text).map_err(|e| {
         let span = e.span().unwrap_or(0..0);
-        source.error(span, "(toml)", format!("malformed TOML: {}", e.message().trim()))
+        source.error(
+            span,
+            "(toml)",
+            format!("malformed TOML: {}", e.message().trim()),
+        )
     })?;
     let span = table.span();
     let doc = toml::Spanned::new(span, toml::de::DeValue::Table(table.into_inner()));
     let root = Field::root(&doc, &source);
     let top = Fields::new(&root, TOP)?;
-    let mut cx = Cx { src: &source, g: Graph::new(), ns: Namespace::default() };
+    let mut cx = Cx {
+        src: &source,
+        g: Graph::new(),
+        ns: Namespace::default(),
+    };
     let t = cx.declare("t", Kind::Time, 0..0)?;
     let (name, title) = meta(&top.req("meta")?)?;
     let (followers, leaders) = formation(&top.req("formation")?)?;
@@ -68,9 +91,17 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
     let faults = cx.faults(top.get("faults"))?;
     let (leader_inputs, exports) = cx.leader_inputs(&plant.req("leader")?, &reference)?;
     let ctrl_f = top.req("controller")?;
-    let ctrl = Fields::new(&ctrl_f, &["measures", "signals", "states", "fuzzy", "outputs"])?;
+    let ctrl = Fields::new(
+        &ctrl_f,
+        &["measures", "signals", "states", "fuzzy", "outputs"],
+    )?;
     let mut plant_items = items::parse(&plant, Kind::PlantSignal, Kind::PlantState, None)?;
-    let mut ctrl_items = items::parse(&ctrl, Kind::CtrlSignal, Kind::CtrlState, ctrl.get("outputs"))?;
+    let mut ctrl_items = items::parse(
+        &ctrl,
+        Kind::CtrlSignal,
+        Kind::CtrlState,
+        ctrl.get("outputs"),
+    )?;
     if let Some(fz) = ctrl.get("fuzzy") {
         ctrl_items.extend(fuzzy::expand(&fz)?);
     }
@@ -80,12 +111,19 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
     let measured = cx.measures(&ctrl.req("measures")?)?;
     check_exports(&cx, &plant_f, &exports)?;
     let plant_part = cx.part(&mut plant_items, PLANT_KINDS, None, "the plant")?;
-    let measured_set: HashSet<String> = measured.iter().map(|s| cx.g.name(*s).to_string()).collect();
-    let ctrl_part = cx.part(&mut ctrl_items, CTRL_KINDS, Some(&measured_set), "the controller")?;
+    let measured_set: HashSet<String> =
+        measured.iter().map(|s| cx.g.name(*s).to_string()).collect();
+    let ctrl_part = cx.part(
+        &mut ctrl_items,
+        CTRL_KINDS,
+        Some(&measured_set),
+        "the controller",
+    )?;
     let modes = cx.modes(top.get("modes"), &params)?;
     let requires = cx.requires(top.get("requires"))?;
     let claims = cx.claims(top.get("claims"))?;
     let simulation = simulation(&cx, top.get("simulation"))?;
+    let figures = figures::parse(top.get("figures"), &simulation.trace, &modes)?;
     let mut spec = Spec {
         name,
         title,
@@ -105,6 +143,7 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
         requires,
         claims,
         simulation,
+        figures,
         t,
     };
     spec.graph = cx.g;
@@ -132,14 +171,17 @@ fn meta(f: &Field<'_>) -> Result<(String, String), SpecError> {
 /// Whether `s` is an identifier of the expression language (and of Rust).
 pub(super) fn is_ident(s: &str) -> bool {
     let mut c = s.chars();
-    c.next().is_some_and(|f| f.is_ascii_alphabetic()) && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+    c.next().is_some_and(|f| f.is_ascii_alphabetic())
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
 }
 
 fn robot_number(f: &Field<'_>, n: f64) -> Result<u32, SpecError> {
     if n.fract() == 0.0 && (0.0..1e6).contains(&n) {
         Ok(n as u32)
     } else {
-        Err(f.error(format!("expected a robot number (a whole number ≥ 0), found {n}")))
+        Err(f.error(format!(
+            "expected a robot number (a whole number ≥ 0), found {n}"
+        )))
     }
 }
 
@@ -165,18 +207,24 @@ fn formation(f: &Field<'_>) -> Result<(Vec<u32>, Vec<u32>), SpecError> {
     for e in fl.entries()? {
         let r = e.key.parse::<u32>().ok().filter(|r| followers.contains(r));
         let Some(r) = r else {
-            return Err(e.field.error(format!("`{}` is not one of the followers {followers:?}", e.key)));
+            return Err(e.field.error(format!(
+                "`{}` is not one of the followers {followers:?}",
+                e.key
+            )));
         };
         let l = robot_number(&e.field, e.field.number()?)?;
         if l != 0 && !followers.contains(&l) {
-            return Err(e.field.error(format!("follower {r} follows robot {l}, which does not exist (robots: 0 and {followers:?})")));
+            return Err(e.field.error(format!(
+                "follower {r} follows robot {l}, which does not exist (robots: 0 and {followers:?})"
+            )));
         }
         leader_of.insert(r, l);
     }
     if let Some(r) = followers.iter().find(|r| !leader_of.contains_key(r)) {
         return Err(fl.error(format!("follower {r} has no leader: add `{r} = <leader>`")));
     }
-    let order = leaders_first(&followers, &leader_of).map_err(|cycle| fl.error(format!("the formation has a cycle: {cycle}")))?;
+    let order = leaders_first(&followers, &leader_of)
+        .map_err(|cycle| fl.error(format!("the formation has a cycle: {cycle}")))?;
     let leaders = order.iter().map(|r| leader_of[r]).collect();
     Ok((order, leaders))
 }
@@ -188,10 +236,19 @@ fn leaders_first(followers: &[u32], leader_of: &HashMap<u32, u32>) -> Result<Vec
         let ready: Vec<u32> = followers
             .iter()
             .copied()
-            .filter(|r| !order.contains(r) && leader_of.get(r).is_some_and(|&l| l == 0 || order.contains(&l)))
+            .filter(|r| {
+                !order.contains(r)
+                    && leader_of
+                        .get(r)
+                        .is_some_and(|&l| l == 0 || order.contains(&l))
+            })
             .collect();
         if ready.is_empty() {
-            let start = followers.iter().copied().find(|r| !order.contains(r)).unwrap_or(0);
+            let start = followers
+                .iter()
+                .copied()
+                .find(|r| !order.contains(r))
+                .unwrap_or(0);
             return Err(cycle_from(start, leader_of));
         }
         order.extend(ready);
@@ -217,7 +274,11 @@ fn cycle_from(start: u32, leader_of: &HashMap<u32, u32>) -> String {
 
 fn check_exports(cx: &Cx<'_>, plant: &Field<'_>, exports: &[String]) -> Result<(), SpecError> {
     for e in exports {
-        let ok = cx.ns.names.get(e).is_some_and(|n| matches!(n.kind, Kind::PlantState | Kind::PlantSignal));
+        let ok = cx
+            .ns
+            .names
+            .get(e)
+            .is_some_and(|n| matches!(n.kind, Kind::PlantState | Kind::PlantSignal));
         if !ok {
             return Err(plant.error(format!("followers export `{e}` to their own followers (see `plant.leader`), but the plant has no state or signal `{e}`")));
         }
@@ -227,19 +288,50 @@ fn check_exports(cx: &Cx<'_>, plant: &Field<'_>, exports: &[String]) -> Result<(
 
 impl Cx<'_> {
     /// Adds a name; a name may be defined once.
-    pub fn declare(&mut self, name: &str, kind: Kind, span: core::ops::Range<usize>) -> Result<crate::expr::Sym, SpecError> {
+    pub fn declare(
+        &mut self,
+        name: &str,
+        kind: Kind,
+        span: core::ops::Range<usize>,
+    ) -> Result<crate::expr::Sym, SpecError> {
         if let Some(prev) = self.ns.names.get(name) {
             let (line, _) = self.src.line_col(prev.span.start);
-            let at = if prev.kind == Kind::Time { "built in".to_string() } else { format!("line {line}") };
-            return Err(self.src.error(span, name, format!("`{name}` is defined twice: as {} ({at}) and as {}", prev.kind.describe(), kind.describe())));
+            let at = if prev.kind == Kind::Time {
+                "built in".to_string()
+            } else {
+                format!("line {line}")
+            };
+            return Err(self.src.error(
+                span,
+                name,
+                format!(
+                    "`{name}` is defined twice: as {} ({at}) and as {}",
+                    prev.kind.describe(),
+                    kind.describe()
+                ),
+            ));
         }
         let sym = self.g.sym(name);
-        self.ns.names.insert(name.to_string(), Name { kind, sym, span, def: None });
+        self.ns.names.insert(
+            name.to_string(),
+            Name {
+                kind,
+                sym,
+                span,
+                def: None,
+            },
+        );
         Ok(sym)
     }
 
     /// Parses and lowers one formula under a view.
-    pub fn formula(&mut self, f: &Formula, allowed: &[Kind], locals: &[(String, crate::expr::Id)], context: &str) -> Result<crate::expr::Id, SpecError> {
+    pub fn formula(
+        &mut self,
+        f: &Formula,
+        allowed: &[Kind],
+        locals: &[(String, crate::expr::Id)],
+        context: &str,
+    ) -> Result<crate::expr::Id, SpecError> {
         let ast = parse_expr(&f.text).map_err(|e| f.error(self.src, &e.span, e.message))?;
         self.lower_ast(f, &ast, allowed, None, locals, context)
     }
@@ -254,23 +346,49 @@ impl Cx<'_> {
         locals: &[(String, crate::expr::Id)],
         context: &str,
     ) -> Result<crate::expr::Id, SpecError> {
-        let view = View { ns: &self.ns, allowed, measured, locals, context };
+        let view = View {
+            ns: &self.ns,
+            allowed,
+            measured,
+            locals,
+            context,
+        };
         lower(&mut self.g, ast, &view).map_err(|e| f.error(self.src, &e.span, e.message))
     }
 
     /// Parses and lowers an interval `(lo, hi]`.
-    pub fn bound(&mut self, f: &Formula, allowed: &[Kind], locals: &[(String, crate::expr::Id)], context: &str) -> Result<Bound, SpecError> {
-        let IntervalAst { lo, hi, lo_open, hi_open } = parse_interval(&f.text).map_err(|e| f.error(self.src, &e.span, e.message))?;
+    pub fn bound(
+        &mut self,
+        f: &Formula,
+        allowed: &[Kind],
+        locals: &[(String, crate::expr::Id)],
+        context: &str,
+    ) -> Result<Bound, SpecError> {
+        let IntervalAst {
+            lo,
+            hi,
+            lo_open,
+            hi_open,
+        } = parse_interval(&f.text).map_err(|e| f.error(self.src, &e.span, e.message))?;
         let lo = self.lower_ast(f, &lo, allowed, None, locals, context)?;
         let hi = self.lower_ast(f, &hi, allowed, None, locals, context)?;
-        Ok(Bound { lo, hi, lo_open, hi_open, text: f.text.clone() })
+        Ok(Bound {
+            lo,
+            hi,
+            lo_open,
+            hi_open,
+            text: f.text.clone(),
+        })
     }
 
     fn functions(&mut self, f: Option<Field<'_>>) -> Result<(), SpecError> {
         let Some(f) = f else { return Ok(()) };
         for e in f.entries()? {
             let ff = Fields::new(&e.field, &["args", "body", "eq", "doc"])?;
-            if self.ns.names.contains_key(e.key) || self.ns.functions.contains_key(e.key) || !is_ident(e.key) {
+            if self.ns.names.contains_key(e.key)
+                || self.ns.functions.contains_key(e.key)
+                || !is_ident(e.key)
+            {
                 return Err(self.src.error(e.key_span.clone(), e.field.path(), format!("`{}` cannot name a function: it is not an identifier or is already defined", e.key)));
             }
             let mut args = Vec::new();
@@ -285,9 +403,21 @@ impl Cx<'_> {
                 locals.push((name.to_string(), self.g.var_sym(sym)));
             }
             let body_f = ff.req("body")?.formula()?;
-            let body = self.formula(&body_f, &[], &locals, &format!("the body of `{}` (it may use only its arguments)", e.key))?;
+            let body = self.formula(
+                &body_f,
+                &[],
+                &locals,
+                &format!("the body of `{}` (it may use only its arguments)", e.key),
+            )?;
             let eq = opt_str(ff.get("eq"))?;
-            let id = self.g.add_function(Function { name: e.key.to_string(), args, body, eq, source: body_f.text, partials: Vec::new() });
+            let id = self.g.add_function(Function {
+                name: e.key.to_string(),
+                args,
+                body,
+                eq,
+                source: body_f.text,
+                partials: Vec::new(),
+            });
             self.ns.functions.insert(e.key.to_string(), id);
         }
         Ok(())
@@ -297,20 +427,40 @@ impl Cx<'_> {
         let mut out = Vec::new();
         for e in f.entries()? {
             let (body, eq) = items::body_and_eq(&e.field)?;
-            let expr = self.formula(&body, &[Kind::Time, Kind::Param], &[], "the reference robot (a formula of `t` and parameters)")?;
+            let expr = self.formula(
+                &body,
+                &[Kind::Time, Kind::Param],
+                &[],
+                "the reference robot (a formula of `t` and parameters)",
+            )?;
             let sym = self.g.sym(e.key);
-            out.push(Def { name: e.key.to_string(), sym, expr, eq, formula: body.text, span: e.key_span, domain: None, bound: None });
+            out.push(Def {
+                name: e.key.to_string(),
+                sym,
+                expr,
+                eq,
+                formula: body.text,
+                span: e.key_span,
+                domain: None,
+                bound: None,
+            });
         }
         Ok(out)
     }
 
-    fn leader_inputs(&mut self, f: &Field<'_>, reference: &[Def]) -> Result<(Vec<(crate::expr::Sym, String)>, Vec<String>), SpecError> {
+    fn leader_inputs(
+        &mut self,
+        f: &Field<'_>,
+        reference: &[Def],
+    ) -> Result<LeaderInputs, SpecError> {
         let mut inputs = Vec::new();
         let mut exports: Vec<String> = Vec::new();
         for e in f.entries()? {
             let remote = e.field.str()?.to_string();
             if !reference.iter().any(|d| d.name == remote) {
-                return Err(e.field.error(format!("the reference robot does not export `{remote}`: add it to `[reference]`")));
+                return Err(e.field.error(format!(
+                    "the reference robot does not export `{remote}`: add it to `[reference]`"
+                )));
             }
             let sym = self.declare(e.key, Kind::LeaderInput, e.key_span.clone())?;
             inputs.push((sym, remote.clone()));
@@ -326,14 +476,24 @@ impl Cx<'_> {
         for it in f.items()? {
             let name = it.str()?;
             match self.ns.names.get(name) {
-                Some(n) if matches!(n.kind, Kind::PlantState | Kind::PlantSignal) => out.push(n.sym),
-                _ => return Err(it.error(format!("the controller can measure only plant states and signals; `{name}` is not one"))),
+                Some(n) if matches!(n.kind, Kind::PlantState | Kind::PlantSignal) => {
+                    out.push(n.sym)
+                }
+                _ => return Err(it.error(format!(
+                    "the controller can measure only plant states and signals; `{name}` is not one"
+                ))),
             }
         }
         Ok(out)
     }
 
-    fn part(&mut self, items: &mut [Item], allowed: &[Kind], measured: Option<&HashSet<String>>, context: &str) -> Result<Part, SpecError> {
+    fn part(
+        &mut self,
+        items: &mut [Item],
+        allowed: &[Kind],
+        measured: Option<&HashSet<String>>,
+        context: &str,
+    ) -> Result<Part, SpecError> {
         let order = items::dependency_order(self.src, items)?;
         let mut part = Part::default();
         for i in order {
@@ -348,32 +508,70 @@ impl Cx<'_> {
                 _ => part.signals.push(def),
             }
         }
-        for it in items.iter().filter(|it| matches!(it.kind, Kind::PlantState | Kind::CtrlState)) {
+        for it in items
+            .iter()
+            .filter(|it| matches!(it.kind, Kind::PlantState | Kind::CtrlState))
+        {
             let rate = self.lower_item_body(it, allowed, measured, context)?;
             let def = self.item_def(it, rate, allowed, context)?;
-            let (init_f, init_ast) = it.init.as_ref().ok_or_else(|| self.src.error(it.key_span.clone(), &it.name, "a state needs `init`"))?;
+            let (init_f, init_ast) = it.init.as_ref().ok_or_else(|| {
+                self.src
+                    .error(it.key_span.clone(), &it.name, "a state needs `init`")
+            })?;
             let locals = self.locals(it);
             let init = self.lower_ast(init_f, init_ast, allowed, measured, &locals, context)?;
-            part.states.push(State { def, init, init_formula: init_f.text.clone() });
+            part.states.push(State {
+                def,
+                init,
+                init_formula: init_f.text.clone(),
+            });
         }
         Ok(part)
     }
 
-    fn lower_item_body(&mut self, it: &Item, allowed: &[Kind], measured: Option<&HashSet<String>>, context: &str) -> Result<crate::expr::Id, SpecError> {
+    fn lower_item_body(
+        &mut self,
+        it: &Item,
+        allowed: &[Kind],
+        measured: Option<&HashSet<String>>,
+        context: &str,
+    ) -> Result<crate::expr::Id, SpecError> {
         let locals = self.locals(it);
         self.lower_ast(&it.body, &it.ast, allowed, measured, &locals, context)
     }
 
     fn locals(&mut self, it: &Item) -> Vec<(String, crate::expr::Id)> {
-        it.locals.iter().map(|(n, target)| (n.clone(), self.g.var(target))).collect()
+        it.locals
+            .iter()
+            .map(|(n, target)| (n.clone(), self.g.var(target)))
+            .collect()
     }
 
-    fn item_def(&mut self, it: &Item, expr: crate::expr::Id, allowed: &[Kind], context: &str) -> Result<Def, SpecError> {
-        let b = |f: &Option<Formula>, cx: &mut Self| f.as_ref().map(|f| cx.bound(f, allowed, &[], context)).transpose();
+    fn item_def(
+        &mut self,
+        it: &Item,
+        expr: crate::expr::Id,
+        allowed: &[Kind],
+        context: &str,
+    ) -> Result<Def, SpecError> {
+        let b = |f: &Option<Formula>, cx: &mut Self| {
+            f.as_ref()
+                .map(|f| cx.bound(f, allowed, &[], context))
+                .transpose()
+        };
         let domain = b(&it.domain, self)?;
         let bound = b(&it.bound, self)?;
         let sym = self.g.sym(&it.name);
-        Ok(Def { name: it.name.clone(), sym, expr, eq: it.eq.clone(), formula: it.body.text.clone(), span: it.key_span.clone(), domain, bound })
+        Ok(Def {
+            name: it.name.clone(),
+            sym,
+            expr,
+            eq: it.eq.clone(),
+            formula: it.body.text.clone(),
+            span: it.key_span.clone(),
+            domain,
+            bound,
+        })
     }
 
     fn modes(&mut self, f: Option<Field<'_>>, params: &[Param]) -> Result<Vec<Mode>, SpecError> {
@@ -384,11 +582,18 @@ impl Cx<'_> {
             for o in e.field.entries()? {
                 let Some(i) = params.iter().position(|p| p.name == o.key) else {
                     let hint = suggest(o.key, params.iter().map(|p| p.name.as_str()));
-                    return Err(self.src.error(o.key_span, o.field.path(), format!("no parameter `{}`{hint}", o.key)));
+                    return Err(self.src.error(
+                        o.key_span,
+                        o.field.path(),
+                        format!("no parameter `{}`{hint}", o.key),
+                    ));
                 };
                 overrides.push((i, o.field.number()?));
             }
-            modes.push(Mode { name: e.key.to_string(), overrides });
+            modes.push(Mode {
+                name: e.key.to_string(),
+                overrides,
+            });
         }
         Ok(modes)
     }
@@ -398,12 +603,20 @@ impl Cx<'_> {
         let mut out = Vec::new();
         for e in f.entries()? {
             let form = e.field.formula()?;
-            let chain = parse_condition(&form.text).map_err(|er| form.error(self.src, &er.span, er.message))?;
+            let chain = parse_condition(&form.text)
+                .map_err(|er| form.error(self.src, &er.span, er.message))?;
             let kinds = [Kind::Param, Kind::PlantParam];
             for c in chain {
                 let lhs = self.lower_ast(&form, &c.lhs, &kinds, None, &[], "a requirement")?;
                 let rhs = self.lower_ast(&form, &c.rhs, &kinds, None, &[], "a requirement")?;
-                out.push(Require { name: e.key.to_string(), lhs, rel: c.rel, rhs, text: form.text.clone(), span: e.field.range() });
+                out.push(Require {
+                    name: e.key.to_string(),
+                    lhs,
+                    rel: c.rel,
+                    rhs,
+                    text: form.text.clone(),
+                    span: e.field.range(),
+                });
             }
         }
         Ok(out)
@@ -411,14 +624,31 @@ impl Cx<'_> {
 }
 
 fn simulation(cx: &Cx<'_>, f: Option<Field<'_>>) -> Result<SimDefaults, SpecError> {
-    let mut d = SimDefaults { t_end: 100.0, dt: 1e-3, output: 0.01, transient: 20.0, trace: Vec::new() };
+    let mut d = SimDefaults {
+        t_end: 100.0,
+        dt: 1e-3,
+        output: 0.01,
+        transient: 20.0,
+        trace: Vec::new(),
+    };
     let Some(f) = f else {
-        d.trace = cx.ns.names.iter().filter(|(_, n)| matches!(n.kind, Kind::PlantState | Kind::CtrlState | Kind::Output)).map(|(k, _)| k.clone()).collect();
+        d.trace = cx
+            .ns
+            .names
+            .iter()
+            .filter(|(_, n)| matches!(n.kind, Kind::PlantState | Kind::CtrlState | Kind::Output))
+            .map(|(k, _)| k.clone())
+            .collect();
         d.trace.sort();
         return Ok(d);
     };
     let s = Fields::new(&f, &["t_end", "dt", "output", "transient", "trace"])?;
-    for (key, slot) in [("t_end", &mut d.t_end), ("dt", &mut d.dt), ("output", &mut d.output), ("transient", &mut d.transient)] {
+    for (key, slot) in [
+        ("t_end", &mut d.t_end),
+        ("dt", &mut d.dt),
+        ("output", &mut d.output),
+        ("transient", &mut d.transient),
+    ] {
         if let Some(v) = s.get(key) {
             let x = v.number()?;
             if x <= 0.0 && key != "transient" {
@@ -430,11 +660,20 @@ fn simulation(cx: &Cx<'_>, f: Option<Field<'_>>) -> Result<SimDefaults, SpecErro
     for it in s.req("trace")?.items()? {
         let name = it.str()?;
         let traceable = cx.ns.names.get(name).is_some_and(|n| {
-            matches!(n.kind, Kind::PlantState | Kind::PlantSignal | Kind::CtrlState | Kind::CtrlSignal | Kind::Output)
+            matches!(
+                n.kind,
+                Kind::PlantState
+                    | Kind::PlantSignal
+                    | Kind::CtrlState
+                    | Kind::CtrlSignal
+                    | Kind::Output
+            )
         });
         if !traceable {
             let hint = suggest(name, cx.ns.names.keys().map(String::as_str));
-            return Err(it.error(format!("`{name}` is not a state, signal or output of a robot{hint}")));
+            return Err(it.error(format!(
+                "`{name}` is not a state, signal or output of a robot{hint}"
+            )));
         }
         d.trace.push(name.to_string());
     }

@@ -16,6 +16,7 @@
 //! | `[modes]` | named parameter overrides (e.g. the traditional-FTC baseline) |
 //! | `[requires]` | named conditions on parameter values (`0 < l_min < l_max`), checked at load |
 //! | `[simulation]` | `t_end`, `dt`, `output` (trace interval), `transient`, `trace` (per-robot columns) |
+//! | `[[figures]]` | figures of a report: `id`, `title`, `signals`, `robots`, `panels` (`robot`, `signal`, `plane`), `bounds`, `mode` or `sweep` |
 //! | `[[claims]]` | inequalities of the stability proof, with their domains (for the verifier) |
 //!
 //! A signal is `name = "formula"` or `{ body = "…", eq = "17", domain = "(lo, hi)", bound = "(lo, hi)" }`:
@@ -77,8 +78,53 @@ pub struct Spec {
     pub claims: Vec<Claim>,
     /// Defaults of a simulation run (`[simulation]`).
     pub simulation: SimDefaults,
+    /// Figures of a report (`[[figures]]`).
+    pub figures: Vec<FigureDef>,
     /// The symbol of time `t`.
     pub t: Sym,
+}
+
+/// How a figure lays out its curves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Panels {
+    /// One panel per robot, every signal in it.
+    Robot,
+    /// One panel per signal, every robot in it.
+    Signal,
+    /// The robots' paths in the `x`–`y` plane.
+    Plane,
+}
+
+/// Which run a figure shows.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Study {
+    /// The run in this mode (`None`: no mode).
+    Mode(Option<String>),
+    /// The runs of a sweep (`name=v1,v2,…`, or `a+b=v1,v2,…`), overlaid.
+    Sweep(String),
+}
+
+/// A figure of a report, `[[figures]]`: which signals of which robots, from which run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FigureDef {
+    /// File name stem and reference (e.g. `fig07`).
+    pub id: String,
+    /// Title.
+    pub title: String,
+    /// Per-robot signals to plot (trace names).
+    pub signals: Vec<String>,
+    /// Robot numbers to plot.
+    pub robots: Vec<u32>,
+    /// Layout.
+    pub panels: Panels,
+    /// Whether to draw the signals' bounds dashed.
+    pub bounds: bool,
+    /// Whether to shade the fault windows.
+    pub faults: bool,
+    /// Which run.
+    pub study: Study,
+    /// Y-axis label (default: the signal names).
+    pub y_label: Option<String>,
 }
 
 /// `[simulation]`: defaults of a run, and what its trace records.
@@ -371,7 +417,10 @@ impl Spec {
     /// # Errors
     /// The first [`SpecError`] found, located in the file.
     pub fn parse(text: &str, file: &str) -> Result<Spec, SpecError> {
-        load::load(Source { file: file.to_string(), text: text.to_string() })
+        load::load(Source {
+            file: file.to_string(),
+            text: text.to_string(),
+        })
     }
 
     /// The embedded paper spec, [`LI2023`].

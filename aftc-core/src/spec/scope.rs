@@ -95,13 +95,22 @@ pub struct View<'a> {
 
 impl View<'_> {
     fn refuse(&self, name: &str, n: &Name) -> String {
-        let base = format!("`{name}` is {}, which {} cannot use", n.kind.describe(), self.context);
+        let base = format!(
+            "`{name}` is {}, which {} cannot use",
+            n.kind.describe(),
+            self.context
+        );
         match (n.kind, self.measured) {
-            (Kind::PlantParam, Some(_)) => format!("{base}: the plant's parameters are unknown to the controller"),
+            (Kind::PlantParam, Some(_)) => {
+                format!("{base}: the plant's parameters are unknown to the controller")
+            }
             (_, Some(m)) => {
                 let mut list: Vec<&str> = m.iter().map(String::as_str).collect();
                 list.sort_unstable();
-                format!("{base}: it sees the plant only through what it measures (`{}`)", list.join("`, `"))
+                format!(
+                    "{base}: it sees the plant only through what it measures (`{}`)",
+                    list.join("`, `")
+                )
             }
             _ => base,
         }
@@ -114,8 +123,16 @@ impl Scope for View<'_> {
             return Ok(*id);
         }
         let Some(n) = self.ns.names.get(name) else {
-            let names = self.ns.names.keys().map(String::as_str).chain(self.locals.iter().map(|(n, _)| n.as_str()));
-            return Err(format!("unknown name `{name}`{}", super::suggest(name, names)));
+            let names = self
+                .ns
+                .names
+                .keys()
+                .map(String::as_str)
+                .chain(self.locals.iter().map(|(n, _)| n.as_str()));
+            return Err(format!(
+                "unknown name `{name}`{}",
+                super::suggest(name, names)
+            ));
         };
         let measured = self.measured.is_some_and(|m| m.contains(name));
         if self.allowed.contains(&n.kind) || measured {
@@ -130,6 +147,10 @@ impl Scope for View<'_> {
     }
 
     fn definition(&self, s: Sym) -> Option<Id> {
-        self.ns.names.values().find(|n| n.sym == s).and_then(|n| n.def)
+        self.ns
+            .names
+            .values()
+            .find(|n| n.sym == s)
+            .and_then(|n| n.def)
     }
 }

@@ -42,7 +42,12 @@ pub struct BnbSettings {
 
 impl Default for BnbSettings {
     fn default() -> Self {
-        Self { max_boxes: 200_000, max_depth: 64, strict: false, time_limit: None }
+        Self {
+            max_boxes: 200_000,
+            max_depth: 64,
+            strict: false,
+            time_limit: None,
+        }
     }
 }
 
@@ -135,9 +140,20 @@ impl Ord for Node {
 /// Proves `f >= 0` (or `f > 0` with `s.strict`) on the box `bx` by bisecting along the widest
 /// side, lowest enclosure first, until every box's enclosure is nonnegative (positive), a
 /// box midpoint is a confirmed counterexample, or a limit is reached.
-pub fn prove_nonneg(f: &dyn IntervalFn, bx: &[(f64, f64)], s: &BnbSettings) -> Result<BnbOutcome, BnbError> {
+pub fn prove_nonneg(
+    f: &dyn IntervalFn,
+    bx: &[(f64, f64)],
+    s: &BnbSettings,
+) -> Result<BnbOutcome, BnbError> {
     let root = validate(f.n_vars(), bx)?;
-    let mut search = Search { f, s, heap: BinaryHeap::new(), stuck: Vec::new(), evaluated: 0, min_lower: f64::INFINITY };
+    let mut search = Search {
+        f,
+        s,
+        heap: BinaryHeap::new(),
+        stuck: Vec::new(),
+        evaluated: 0,
+        min_lower: f64::INFINITY,
+    };
     search.consider(root, 0);
     let start = Instant::now();
     while let Some(node) = search.heap.pop() {
@@ -159,31 +175,49 @@ pub fn prove_nonneg(f: &dyn IntervalFn, bx: &[(f64, f64)], s: &BnbSettings) -> R
     if !search.stuck.is_empty() {
         return Ok(search.undecided(UndecidedReason::DepthLimit));
     }
-    Ok(BnbOutcome::Proven { boxes: search.evaluated, min_lower: search.min_lower })
+    Ok(BnbOutcome::Proven {
+        boxes: search.evaluated,
+        min_lower: search.min_lower,
+    })
 }
 
 fn validate(n: usize, bx: &[(f64, f64)]) -> Result<Vec<Interval>, BnbError> {
     if bx.len() != n {
-        return Err(BnbError::DimensionMismatch { expected: n, found: bx.len() });
+        return Err(BnbError::DimensionMismatch {
+            expected: n,
+            found: bx.len(),
+        });
     }
     bx.iter()
         .enumerate()
         .map(|(dim, &(lo, hi))| {
-            Interval::new(lo, hi).ok().filter(|i| i.is_bounded()).ok_or(BnbError::InvalidBox { dim, lo, hi })
+            Interval::new(lo, hi)
+                .ok()
+                .filter(|i| i.is_bounded())
+                .ok_or(BnbError::InvalidBox { dim, lo, hi })
         })
         .collect()
 }
 
 /// The two halves of the widest side, `None` when that side cannot be split further.
 fn bisect(bx: &[Interval]) -> Option<(Vec<Interval>, Vec<Interval>)> {
-    let (dim, side) = bx.iter().enumerate().max_by(|a, b| a.1.width().total_cmp(&b.1.width()))?;
+    let (dim, side) = bx
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.width().total_cmp(&b.1.width()))?;
     let mid = side.mid();
     if mid <= side.lo() || mid >= side.hi() {
         return None;
     }
     let (mut a, mut b) = (bx.to_vec(), bx.to_vec());
-    a[dim] = Interval { lo: side.lo(), hi: mid };
-    b[dim] = Interval { lo: mid, hi: side.hi() };
+    a[dim] = Interval {
+        lo: side.lo(),
+        hi: mid,
+    };
+    b[dim] = Interval {
+        lo: mid,
+        hi: side.hi(),
+    };
     Some((a, b))
 }
 
@@ -202,15 +236,28 @@ fn lower_bound(f: &dyn IntervalFn, x: &[Interval]) -> f64 {
         .iter()
         .zip(&grad)
         .map(|(xi, g)| match (g.lo() >= 0.0, g.hi() <= 0.0) {
-            (true, _) => Interval { lo: xi.lo(), hi: xi.lo() },
-            (_, true) => Interval { lo: xi.hi(), hi: xi.hi() },
+            (true, _) => Interval {
+                lo: xi.lo(),
+                hi: xi.lo(),
+            },
+            (_, true) => Interval {
+                lo: xi.hi(),
+                hi: xi.hi(),
+            },
             _ => *xi,
         })
         .collect();
     let mid = points(&reduced.iter().map(|xi| xi.mid()).collect::<Vec<_>>());
-    let mean_value =
-        reduced.iter().zip(&mid).zip(&grad).fold(f.eval_interval(&mid), |acc, ((xi, m), g)| acc + *g * (*xi - *m));
-    naive.max(f.eval_interval(&reduced).lo()).max(mean_value.lo())
+    let mean_value = reduced
+        .iter()
+        .zip(&mid)
+        .zip(&grad)
+        .fold(f.eval_interval(&mid), |acc, ((xi, m), g)| {
+            acc + *g * (*xi - *m)
+        });
+    naive
+        .max(f.eval_interval(&reduced).lo())
+        .max(mean_value.lo())
 }
 
 struct Search<'a> {
@@ -224,7 +271,11 @@ struct Search<'a> {
 
 impl Search<'_> {
     fn discharged(&self, lower: f64) -> bool {
-        if self.s.strict { lower > 0.0 } else { lower >= 0.0 }
+        if self.s.strict {
+            lower > 0.0
+        } else {
+            lower >= 0.0
+        }
     }
 
     /// Evaluates a box: discharges it or queues it.
@@ -242,7 +293,10 @@ impl Search<'_> {
         if self.evaluated >= self.s.max_boxes {
             return Some(UndecidedReason::BoxBudget);
         }
-        self.s.time_limit.filter(|&t| start.elapsed() > t).map(|_| UndecidedReason::TimeLimit)
+        self.s
+            .time_limit
+            .filter(|&t| start.elapsed() > t)
+            .map(|_| UndecidedReason::TimeLimit)
     }
 
     /// The box midpoint, when an interval evaluation there confirms that the claim fails.
@@ -253,15 +307,25 @@ impl Search<'_> {
             return None;
         }
         let upper = self.f.eval_interval(&points(&point)).hi();
-        let fails = if self.s.strict { upper <= 0.0 } else { upper < 0.0 };
+        let fails = if self.s.strict {
+            upper <= 0.0
+        } else {
+            upper < 0.0
+        };
         fails.then_some(BnbOutcome::Counterexample { point, value })
     }
 
     fn undecided(self, reason: UndecidedReason) -> BnbOutcome {
         let boxes_left = self.heap.len() + self.stuck.len();
         let worst = self.heap.into_iter().chain(self.stuck).max();
-        let worst_box = worst.map(|n| n.bx.iter().map(|i| (i.lo(), i.hi())).collect()).unwrap_or_default();
-        BnbOutcome::Undecided { boxes_left, worst_box, reason }
+        let worst_box = worst
+            .map(|n| n.bx.iter().map(|i| (i.lo(), i.hi())).collect())
+            .unwrap_or_default();
+        BnbOutcome::Undecided {
+            boxes_left,
+            worst_box,
+            reason,
+        }
     }
 }
 
@@ -290,11 +354,13 @@ mod tests {
             2
         }
 
+        /// The claim exactly as written: `κ·chi ∓ (|b| − b·tanh(b/chi))`.
         fn eval_interval(&self, x: &[Interval]) -> Interval {
-            let Ok(ratio) = x[0].checked_div(x[1]) else { return Interval::ENTIRE };
+            let Ok(ratio) = x[0].checked_div(x[1]) else {
+                return Interval::ENTIRE;
+            };
             let gap = x[0].abs() - x[0] * ratio.tanh();
-            let kappa_chi = c(self.kappa.unwrap_or(0.0)) * x[1];
-            kappa_chi + c(self.sign()) * gap
+            c(self.kappa.unwrap_or(0.0)) * x[1] + c(self.sign()) * gap
         }
 
         fn eval(&self, x: &[f64]) -> f64 {
@@ -302,19 +368,25 @@ mod tests {
             self.kappa.unwrap_or(0.0) * x[1] + self.sign() * gap
         }
 
+        /// With `y = |b|/chi` and `e = 1 − tanh(y) = 2/(1 + exp(2y))` (well conditioned when
+        /// tanh saturates): `∂gap/∂b = sign(b)·e·(1 − y(2 − e))`, `∂gap/∂chi = y²·e·(2 − e)`.
         fn grad_interval(&self, x: &[Interval]) -> Option<Vec<Interval>> {
-            let r = x[0].checked_div(x[1]).ok()?;
-            let sech2 = Interval::ONE - r.tanh().sqr();
-            // d|b|/db on the box's interior: ±1 when the box lies on one side of 0.
-            let dabs = match (x[0].lo() >= 0.0, x[0].hi() <= 0.0) {
+            let y = x[0].abs().checked_div(x[1]).ok()?;
+            let two = c(2.0);
+            let e = two.checked_div(Interval::ONE + (two * y).exp()).ok()?;
+            // sign(b) on the box's interior: ±1 when the box lies on one side of 0.
+            let sign_b = match (x[0].lo() >= 0.0, x[0].hi() <= 0.0) {
                 (true, _) => Interval::ONE,
                 (_, true) => -Interval::ONE,
                 _ => x[0].sign(),
             };
-            let d_gap_db = dabs - r.tanh() - r * sech2;
-            let d_gap_dchi = r.sqr() * sech2;
+            let d_gap_db = sign_b * e * (Interval::ONE - y * (two - e));
+            let d_gap_dchi = y.sqr() * e * (two - e);
             let sign = c(self.sign());
-            Some(vec![sign * d_gap_db, c(self.kappa.unwrap_or(0.0)) + sign * d_gap_dchi])
+            Some(vec![
+                sign * d_gap_db,
+                c(self.kappa.unwrap_or(0.0)) + sign * d_gap_dchi,
+            ])
         }
     }
 
@@ -328,28 +400,69 @@ mod tests {
 
     #[test]
     fn tanh_gap_is_below_0_2785_chi() {
-        let s = BnbSettings { strict: true, ..BnbSettings::default() };
-        let out = prove_nonneg(&TanhFact { kappa: Some(0.2785) }, &BOX, &s).unwrap();
-        let BnbOutcome::Proven { min_lower, .. } = out else { panic!("{out:?}") };
+        let s = BnbSettings {
+            strict: true,
+            ..BnbSettings::default()
+        };
+        let out = prove_nonneg(
+            &TanhFact {
+                kappa: Some(0.2785),
+            },
+            &BOX,
+            &s,
+        )
+        .unwrap();
+        let BnbOutcome::Proven { min_lower, .. } = out else {
+            panic!("{out:?}")
+        };
         assert!(min_lower > 0.0);
     }
 
     #[test]
     fn tanh_gap_is_not_below_0_25_chi() {
-        let out = prove_nonneg(&TanhFact { kappa: Some(0.25) }, &BOX, &BnbSettings::default()).unwrap();
-        let BnbOutcome::Counterexample { point, value } = out else { panic!("{out:?}") };
+        let out = prove_nonneg(
+            &TanhFact { kappa: Some(0.25) },
+            &BOX,
+            &BnbSettings::default(),
+        )
+        .unwrap();
+        let BnbOutcome::Counterexample { point, value } = out else {
+            panic!("{out:?}")
+        };
         assert!(value < 0.0 && TanhFact { kappa: Some(0.25) }.eval(&point) < 0.0);
     }
 
     #[test]
     fn budget_and_depth_limits_report_undecided() {
-        let f = TanhFact { kappa: Some(0.2785) };
-        let s = BnbSettings { max_boxes: 50, ..BnbSettings::default() };
+        let f = TanhFact {
+            kappa: Some(0.2785),
+        };
+        let s = BnbSettings {
+            max_boxes: 50,
+            ..BnbSettings::default()
+        };
         let out = prove_nonneg(&f, &BOX, &s).unwrap();
-        assert!(matches!(out, BnbOutcome::Undecided { reason: UndecidedReason::BoxBudget, .. }), "{out:?}");
-        let s = BnbSettings { max_depth: 3, ..BnbSettings::default() };
+        assert!(
+            matches!(
+                out,
+                BnbOutcome::Undecided {
+                    reason: UndecidedReason::BoxBudget,
+                    ..
+                }
+            ),
+            "{out:?}"
+        );
+        let s = BnbSettings {
+            max_depth: 3,
+            ..BnbSettings::default()
+        };
         let out = prove_nonneg(&f, &BOX, &s).unwrap();
-        let BnbOutcome::Undecided { reason, worst_box, .. } = out else { panic!("{out:?}") };
+        let BnbOutcome::Undecided {
+            reason, worst_box, ..
+        } = out
+        else {
+            panic!("{out:?}")
+        };
         assert_eq!((reason, worst_box.len()), (UndecidedReason::DepthLimit, 2));
     }
 
@@ -357,8 +470,14 @@ mod tests {
     fn invalid_boxes_are_errors() {
         let f = TanhFact { kappa: None };
         let s = BnbSettings::default();
-        assert!(matches!(prove_nonneg(&f, &[(0.0, 1.0)], &s), Err(BnbError::DimensionMismatch { .. })));
+        assert!(matches!(
+            prove_nonneg(&f, &[(0.0, 1.0)], &s),
+            Err(BnbError::DimensionMismatch { .. })
+        ));
         let bad = [(0.0, 1.0), (2.0, f64::INFINITY)];
-        assert!(matches!(prove_nonneg(&f, &bad, &s), Err(BnbError::InvalidBox { dim: 1, .. })));
+        assert!(matches!(
+            prove_nonneg(&f, &bad, &s),
+            Err(BnbError::InvalidBox { dim: 1, .. })
+        ));
     }
 }

@@ -68,11 +68,13 @@ impl Interval {
     /// `x^n` for an integer `n`; negative `n` is an error when `x` contains 0.
     pub fn powi(self, n: i32) -> Result<Self, IntervalError> {
         if n < 0 {
-            return self.recip()?.powi(n.checked_neg().ok_or(IntervalError::Domain {
-                function: "powi",
-                lo: self.lo,
-                hi: self.hi,
-            })?);
+            return self
+                .recip()?
+                .powi(n.checked_neg().ok_or(IntervalError::Domain {
+                    function: "powi",
+                    lo: self.lo,
+                    hi: self.hi,
+                })?);
         }
         Ok(self.powu(n.unsigned_abs()))
     }
@@ -87,7 +89,11 @@ impl Interval {
             return Self::from_ends(pow_nonneg(a.lo, n, false), pow_nonneg(a.hi, n, true));
         }
         let signed = |x: f64, up: bool| {
-            if x >= 0.0 { pow_nonneg(x, n, up) } else { -pow_nonneg(-x, n, !up) }
+            if x >= 0.0 {
+                pow_nonneg(x, n, up)
+            } else {
+                -pow_nonneg(-x, n, !up)
+            }
         };
         Self::from_ends(signed(self.lo, false), signed(self.hi, true))
     }
@@ -95,9 +101,16 @@ impl Interval {
     /// `sqrt(x)`; an error when `x` has negative points.
     pub fn sqrt(self) -> Result<Self, IntervalError> {
         if self.lo < 0.0 {
-            return Err(IntervalError::Domain { function: "sqrt", lo: self.lo, hi: self.hi });
+            return Err(IntervalError::Domain {
+                function: "sqrt",
+                lo: self.lo,
+                hi: self.hi,
+            });
         }
-        Ok(Self::from_ends(round::sqrt(self.lo).down(), round::sqrt(self.hi).up()))
+        Ok(Self::from_ends(
+            round::sqrt(self.lo).down(),
+            round::sqrt(self.hi).up(),
+        ))
     }
 
     /// `exp(x)`.
@@ -108,9 +121,18 @@ impl Interval {
     /// `ln(x)`; an error when `x` has points `<= 0`.
     pub fn ln(self) -> Result<Self, IntervalError> {
         if self.lo <= 0.0 {
-            return Err(IntervalError::Domain { function: "ln", lo: self.lo, hi: self.hi });
+            return Err(IntervalError::Domain {
+                function: "ln",
+                lo: self.lo,
+                hi: self.hi,
+            });
         }
-        Ok(monotone(self, f64::ln, &[(1.0, 0.0)], (f64::NEG_INFINITY, f64::INFINITY)))
+        Ok(monotone(
+            self,
+            f64::ln,
+            &[(1.0, 0.0)],
+            (f64::NEG_INFINITY, f64::INFINITY),
+        ))
     }
 
     /// `tanh(x)`, clipped to `[-1, 1]`.
@@ -140,11 +162,21 @@ impl Interval {
         if !self.is_bounded() || self.width() >= 2.0 * PI {
             return Self { lo: -1.0, hi: 1.0 };
         }
-        let pi = Interval { lo: PI, hi: round::next_up(PI) };
+        let pi = Interval {
+            lo: PI,
+            hi: round::next_up(PI),
+        };
         let t = self.checked_div(pi).map(|t| t - shift);
         let (has_max, has_min) = t.map(contains_integers).unwrap_or((true, true));
-        let (a, b) = (libm_enclosure(f, self.lo, exact), libm_enclosure(f, self.hi, exact));
-        let lo = if has_min { -1.0 } else { a.0.min(b.0).max(-1.0) };
+        let (a, b) = (
+            libm_enclosure(f, self.lo, exact),
+            libm_enclosure(f, self.hi, exact),
+        );
+        let lo = if has_min {
+            -1.0
+        } else {
+            a.0.min(b.0).max(-1.0)
+        };
         let hi = if has_max { 1.0 } else { a.1.max(b.1).min(1.0) };
         Self::from_ends(lo, hi)
     }
@@ -156,24 +188,44 @@ impl Interval {
         } else if self.hi <= 0.0 {
             -self
         } else {
-            Self { lo: 0.0, hi: self.hi.max(-self.lo) }
+            Self {
+                lo: 0.0,
+                hi: self.hi.max(-self.lo),
+            }
         }
     }
 
     /// The pointwise minimum `min(x, y)`.
     pub fn min(self, other: Self) -> Self {
-        Self { lo: self.lo.min(other.lo), hi: self.hi.min(other.hi) }
+        Self {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.min(other.hi),
+        }
     }
 
     /// The pointwise maximum `max(x, y)`.
     pub fn max(self, other: Self) -> Self {
-        Self { lo: self.lo.max(other.lo), hi: self.hi.max(other.hi) }
+        Self {
+            lo: self.lo.max(other.lo),
+            hi: self.hi.max(other.hi),
+        }
     }
 
     /// The sign function (`-1`, `0` or `1`) of the points of `x`.
     pub fn sign(self) -> Self {
-        let sgn = |v: f64| if v > 0.0 { 1.0 } else if v < 0.0 { -1.0 } else { 0.0 };
-        Self { lo: sgn(self.lo), hi: sgn(self.hi) }
+        let sgn = |v: f64| {
+            if v > 0.0 {
+                1.0
+            } else if v < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        Self {
+            lo: sgn(self.lo),
+            hi: sgn(self.hi),
+        }
     }
 }
 

@@ -60,7 +60,10 @@ pub struct Interval {
 
 impl Interval {
     /// The whole real line; the enclosure to return when nothing better is known.
-    pub const ENTIRE: Interval = Interval { lo: f64::NEG_INFINITY, hi: f64::INFINITY };
+    pub const ENTIRE: Interval = Interval {
+        lo: f64::NEG_INFINITY,
+        hi: f64::INFINITY,
+    };
     /// `[0, 0]`.
     pub const ZERO: Interval = Interval { lo: 0.0, hi: 0.0 };
     /// `[1, 1]`.
@@ -77,7 +80,11 @@ impl Interval {
 
     /// The point interval `[x, x]`; an error for NaN or an infinite `x`.
     pub fn point(x: f64) -> Result<Self, IntervalError> {
-        if x.is_finite() { Ok(Self { lo: x, hi: x }) } else { Err(IntervalError::InvalidBounds { lo: x, hi: x }) }
+        if x.is_finite() {
+            Ok(Self { lo: x, hi: x })
+        } else {
+            Err(IntervalError::InvalidBounds { lo: x, hi: x })
+        }
     }
 
     /// Builds from ends known to be valid, repairing what rounding of infinities may give.
@@ -85,7 +92,10 @@ impl Interval {
         if lo.is_nan() || hi.is_nan() {
             return Self::ENTIRE;
         }
-        Self { lo: lo.min(f64::MAX), hi: hi.max(f64::MIN) }
+        Self {
+            lo: lo.min(f64::MAX),
+            hi: hi.max(f64::MIN),
+        }
     }
 
     /// The lower end.
@@ -125,7 +135,10 @@ impl Interval {
 
     /// The smallest interval containing both.
     pub fn hull(self, other: Self) -> Self {
-        Self { lo: self.lo.min(other.lo), hi: self.hi.max(other.hi) }
+        Self {
+            lo: self.lo.min(other.lo),
+            hi: self.hi.max(other.hi),
+        }
     }
 
     /// The intersection, `None` when empty.
@@ -139,14 +152,23 @@ impl Interval {
         let (lo, hi) = candidates
             .into_iter()
             .filter(|(d, u)| !d.is_nan() && !u.is_nan())
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (d, u)| (lo.min(d), hi.max(u)));
-        if lo > hi { Self::ENTIRE } else { Self::from_ends(lo, hi) }
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (d, u)| {
+                (lo.min(d), hi.max(u))
+            });
+        if lo > hi {
+            Self::ENTIRE
+        } else {
+            Self::from_ends(lo, hi)
+        }
     }
 
     /// `self / other`; an error when `other` contains 0.
     pub fn checked_div(self, other: Self) -> Result<Self, IntervalError> {
         if other.contains(0.0) {
-            return Err(IntervalError::DivisionByZero { lo: other.lo, hi: other.hi });
+            return Err(IntervalError::DivisionByZero {
+                lo: other.lo,
+                hi: other.hi,
+            });
         }
         let quotient = |a: f64, b: f64| {
             let q = round::div(a, b);
@@ -157,7 +179,12 @@ impl Interval {
 
     /// The four end combinations of a binary operation.
     fn ends_with(self, other: Self, op: impl Fn(f64, f64) -> (f64, f64)) -> [(f64, f64); 4] {
-        [op(self.lo, other.lo), op(self.lo, other.hi), op(self.hi, other.lo), op(self.hi, other.hi)]
+        [
+            op(self.lo, other.lo),
+            op(self.lo, other.hi),
+            op(self.hi, other.lo),
+            op(self.hi, other.hi),
+        ]
     }
 }
 
@@ -170,7 +197,10 @@ impl fmt::Display for Interval {
 impl Add for Interval {
     type Output = Interval;
     fn add(self, o: Interval) -> Interval {
-        Interval::from_ends(round::add(self.lo, o.lo).down(), round::add(self.hi, o.hi).up())
+        Interval::from_ends(
+            round::add(self.lo, o.lo).down(),
+            round::add(self.hi, o.hi).up(),
+        )
     }
 }
 
@@ -184,7 +214,10 @@ impl Sub for Interval {
 impl Neg for Interval {
     type Output = Interval;
     fn neg(self) -> Interval {
-        Interval { lo: -self.hi, hi: -self.lo }
+        Interval {
+            lo: -self.hi,
+            hi: -self.lo,
+        }
     }
 }
 
@@ -226,7 +259,7 @@ mod tests {
         assert_eq!(a - a, iv(-1.0, 1.0));
         assert_eq!(a * iv(-3.0, 0.5), iv(-6.0, 1.0));
         let third = Interval::ONE.checked_div(iv(3.0, 3.0)).unwrap();
-        assert!(third.lo() < 1.0 / 3.0 + 1e-17 && third.hi() > third.lo());
+        assert_eq!(third.hi(), round::next_up(third.lo()));
         assert!((third * iv(3.0, 3.0)).contains(1.0));
         let tenth = iv(0.1, 0.1) + iv(0.2, 0.2);
         assert!(tenth.contains(0.30000000000000004) && tenth.lo() < tenth.hi());
@@ -244,6 +277,11 @@ mod tests {
         assert_eq!(e * Interval::ZERO, Interval::ZERO);
         assert_eq!(e + Interval::ONE, e);
         assert_eq!(e - e, e);
-        assert_eq!(iv(1.0, f64::INFINITY).checked_div(iv(1.0, f64::INFINITY)).unwrap(), iv(0.0, f64::INFINITY));
+        assert_eq!(
+            iv(1.0, f64::INFINITY)
+                .checked_div(iv(1.0, f64::INFINITY))
+                .unwrap(),
+            iv(0.0, f64::INFINITY)
+        );
     }
 }

@@ -120,7 +120,11 @@ fn out_of_model(r: f64) -> bool {
 pub fn mul(a: f64, b: f64) -> Rounded {
     let p = a * b;
     if a == 0.0 || b == 0.0 {
-        let sign = if p.is_nan() { ErrorSign::Unknown } else { ErrorSign::Exact };
+        let sign = if p.is_nan() {
+            ErrorSign::Unknown
+        } else {
+            ErrorSign::Exact
+        };
         return Rounded::new(p, sign);
     }
     if out_of_model(p) {
@@ -132,7 +136,8 @@ pub fn mul(a: f64, b: f64) -> Rounded {
 /// `a / b` with its error sign (remainder `q*b - a` from an FMA).
 pub fn div(a: f64, b: f64) -> Rounded {
     let q = a / b;
-    if a == 0.0 && b != 0.0 && !b.is_nan() {
+    // 0/b and a/±inf (the limit 0 of an interval end) are exact.
+    if (a == 0.0 && b != 0.0 && !b.is_nan()) || (a.is_finite() && b.is_infinite()) {
         return Rounded::new(q, ErrorSign::Exact);
     }
     if out_of_model(q) || !b.is_finite() || b == 0.0 {

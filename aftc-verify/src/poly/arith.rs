@@ -26,7 +26,10 @@ impl Flags {
 
     /// Both sets of observations.
     pub fn join(self, other: Flags) -> Flags {
-        Flags { inexact: self.inexact || other.inexact, unmodelled: self.unmodelled || other.unmodelled }
+        Flags {
+            inexact: self.inexact || other.inexact,
+            unmodelled: self.unmodelled || other.unmodelled,
+        }
     }
 }
 
@@ -60,7 +63,8 @@ impl Poly {
     /// `self + c · other`.
     pub(crate) fn add_scaled(&self, other: &Poly, c: f64, flags: &mut Flags) -> Poly {
         let n = self.n_vars.max(other.n_vars);
-        let mut terms: BTreeMap<Vec<u32>, f64> = self.terms.iter().map(|(e, &v)| (padded(e, n), v)).collect();
+        let mut terms: BTreeMap<Vec<u32>, f64> =
+            self.terms.iter().map(|(e, &v)| (padded(e, n), v)).collect();
         for (e, &v) in &other.terms {
             let scaled = flags.note(round::mul(c, v));
             accumulate(&mut terms, padded(e, n), scaled, flags);
@@ -74,7 +78,9 @@ impl Poly {
         let mut terms = BTreeMap::new();
         for (ea, &a) in &self.terms {
             for (eb, &b) in &other.terms {
-                let key: Vec<u32> = (0..n).map(|i| ea.get(i).unwrap_or(&0) + eb.get(i).unwrap_or(&0)).collect();
+                let key: Vec<u32> = (0..n)
+                    .map(|i| ea.get(i).unwrap_or(&0) + eb.get(i).unwrap_or(&0))
+                    .collect();
                 let v = flags.note(round::mul(a, b));
                 accumulate(&mut terms, key, v, flags);
             }
@@ -84,7 +90,14 @@ impl Poly {
 
     /// The polynomial with every coefficient replaced by its absolute value.
     pub(crate) fn abs_coeffs(&self) -> Poly {
-        Poly { n_vars: self.n_vars, terms: self.terms.iter().map(|(e, c)| (e.clone(), c.abs())).collect() }
+        Poly {
+            n_vars: self.n_vars,
+            terms: self
+                .terms
+                .iter()
+                .map(|(e, c)| (e.clone(), c.abs()))
+                .collect(),
+        }
     }
 }
 
@@ -114,7 +127,10 @@ impl Ring for Poly {
 /// `p(subs)` computed in the ring of `zero`.
 pub(crate) fn substitute<R: Ring>(p: &Poly, subs: &[R], zero: R) -> Result<R, PolyError> {
     if subs.len() != p.n_vars {
-        return Err(PolyError::DimensionMismatch { expected: p.n_vars, found: subs.len() });
+        return Err(PolyError::DimensionMismatch {
+            expected: p.n_vars,
+            found: subs.len(),
+        });
     }
     let one = zero.one_like();
     let powers: Vec<Vec<R>> = subs
@@ -131,8 +147,14 @@ pub(crate) fn substitute<R: Ring>(p: &Poly, subs: &[R], zero: R) -> Result<R, Po
         .collect();
     let mut acc = zero;
     for (e, &c) in &p.terms {
-        let factors = e.iter().enumerate().filter(|(_, k)| **k > 0).map(|(i, &k)| &powers[i][k as usize]);
-        let term = factors.fold(None, |t: Option<R>, f| Some(t.map_or_else(|| f.clone(), |t| t.times(f))));
+        let factors = e
+            .iter()
+            .enumerate()
+            .filter(|(_, k)| **k > 0)
+            .map(|(i, &k)| &powers[i][k as usize]);
+        let term = factors.fold(None, |t: Option<R>, f| {
+            Some(t.map_or_else(|| f.clone(), |t| t.times(f)))
+        });
         acc.plus_scaled(term.as_ref().unwrap_or(&one), c);
     }
     Ok(acc)

@@ -45,7 +45,10 @@ fn terms_as_list<S: Serializer>(terms: &BTreeMap<Vec<u32>, f64>, s: S) -> Result
 impl Poly {
     /// The zero polynomial in `n` variables.
     pub fn zero(n: usize) -> Self {
-        Self { n_vars: n, terms: BTreeMap::new() }
+        Self {
+            n_vars: n,
+            terms: BTreeMap::new(),
+        }
     }
 
     /// The constant `c` in `n` variables.
@@ -72,11 +75,17 @@ impl Poly {
 
     /// The polynomial `Σ c x^e` over `(e, c)`; duplicates are summed. An error when an exponent
     /// vector is not of length `n` or a coefficient is not finite.
-    pub fn from_terms(n: usize, terms: impl IntoIterator<Item = (Vec<u32>, f64)>) -> Result<Self, PolyError> {
+    pub fn from_terms(
+        n: usize,
+        terms: impl IntoIterator<Item = (Vec<u32>, f64)>,
+    ) -> Result<Self, PolyError> {
         let mut p = Self::zero(n);
         for (e, c) in terms {
             if e.len() != n {
-                return Err(PolyError::DimensionMismatch { expected: n, found: e.len() });
+                return Err(PolyError::DimensionMismatch {
+                    expected: n,
+                    found: e.len(),
+                });
             }
             if !c.is_finite() {
                 return Err(PolyError::NonFinite("a coefficient"));
@@ -98,7 +107,11 @@ impl Poly {
 
     /// The degree in variable `i` (0 when `i >= n_vars()`).
     pub fn degree_in(&self, i: usize) -> u32 {
-        self.terms.keys().filter_map(|e| e.get(i).copied()).max().unwrap_or(0)
+        self.terms
+            .keys()
+            .filter_map(|e| e.get(i).copied())
+            .max()
+            .unwrap_or(0)
     }
 
     /// The terms `(exponents, coefficient)` in lexicographic order of exponents.
@@ -107,7 +120,7 @@ impl Poly {
     }
 
     /// The number of nonzero terms.
-    pub fn len(&self) -> usize {
+    pub fn n_terms(&self) -> usize {
         self.terms.len()
     }
 
@@ -154,11 +167,23 @@ impl Poly {
     /// `p(x)`; an error when `x.len() != n_vars()` or the value is not finite.
     pub fn eval(&self, x: &[f64]) -> Result<f64, PolyError> {
         if x.len() != self.n_vars {
-            return Err(PolyError::DimensionMismatch { expected: self.n_vars, found: x.len() });
+            return Err(PolyError::DimensionMismatch {
+                expected: self.n_vars,
+                found: x.len(),
+            });
         }
-        let monomial = |e: &[u32]| x.iter().zip(e).map(|(&v, &k)| v.powi(i32::try_from(k).unwrap_or(i32::MAX))).product::<f64>();
+        let monomial = |e: &[u32]| {
+            x.iter()
+                .zip(e)
+                .map(|(&v, &k)| v.powi(i32::try_from(k).unwrap_or(i32::MAX)))
+                .product::<f64>()
+        };
         let v: f64 = self.terms.iter().map(|(e, c)| c * monomial(e)).sum();
-        if v.is_finite() { Ok(v) } else { Err(PolyError::NonFinite("the value")) }
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(PolyError::NonFinite("the value"))
+        }
     }
 
     /// `p(s_0(y), …, s_{n−1}(y))`: substitutes polynomial `subs[i]` for `x_i`.
@@ -180,14 +205,40 @@ impl Poly {
     }
 }
 
+/// All exponent vectors of length `n` with total degree `<= degree`, by degree then
+/// lexicographically.
+pub fn exponents_up_to(n: usize, degree: u32) -> Vec<Vec<u32>> {
+    fn rec(n: usize, degree: u32) -> Vec<Vec<u32>> {
+        if n == 0 {
+            return vec![vec![]];
+        }
+        (0..=degree)
+            .flat_map(|k| {
+                rec(n - 1, degree - k).into_iter().map(move |mut e| {
+                    e.insert(0, k);
+                    e
+                })
+            })
+            .collect()
+    }
+    let mut all = rec(n, degree);
+    all.sort_by_key(|e| (e.iter().sum::<u32>(), e.clone()));
+    all
+}
+
 /// The polynomials `offset_i + scale_i · u_i` in `n` variables.
 fn affine_subs(n: usize, offset: &[f64], scale: &[f64]) -> Result<Vec<Poly>, PolyError> {
     for len in [offset.len(), scale.len()] {
         if len != n {
-            return Err(PolyError::DimensionMismatch { expected: n, found: len });
+            return Err(PolyError::DimensionMismatch {
+                expected: n,
+                found: len,
+            });
         }
     }
-    Ok((0..n).map(|i| Poly::constant(offset[i], n).add(&Poly::var(i, n).scale(scale[i]))).collect())
+    Ok((0..n)
+        .map(|i| Poly::constant(offset[i], n).add(&Poly::var(i, n).scale(scale[i])))
+        .collect())
 }
 
 /// A polynomial displayed with variable names; see [`Poly::display_with`].
@@ -265,15 +316,27 @@ mod tests {
         assert_eq!((-&p).to_string(), "-x0^2*x1 + 3*x0");
         assert_eq!((&p - &p).to_string(), "0");
         assert_eq!(Poly::constant(-2.5, 1).to_string(), "-2.5");
-        assert_eq!((p.degree(), p.degree_in(0), p.n_vars(), p.len()), (3, 2, 2, 2));
+        assert_eq!(
+            (p.degree(), p.degree_in(0), p.n_vars(), p.n_terms()),
+            (3, 2, 2, 2)
+        );
     }
 
     #[test]
     fn evaluation_checks_dimension_and_finiteness() {
         let p = &x(0).pow(2) + &x(1);
         assert_eq!(p.eval(&[3.0, 1.0]), Ok(10.0));
-        assert!(matches!(p.eval(&[1.0]), Err(PolyError::DimensionMismatch { expected: 2, found: 1 })));
-        assert_eq!(p.eval(&[f64::MAX, 0.0]), Err(PolyError::NonFinite("the value")));
+        assert!(matches!(
+            p.eval(&[1.0]),
+            Err(PolyError::DimensionMismatch {
+                expected: 2,
+                found: 1
+            })
+        ));
+        assert_eq!(
+            p.eval(&[f64::MAX, 0.0]),
+            Err(PolyError::NonFinite("the value"))
+        );
     }
 
     #[test]
@@ -292,6 +355,16 @@ mod tests {
         let p = &Poly::var(0, 1) + &Poly::var(1, 2);
         assert_eq!(p.n_vars(), 2);
         assert_eq!(p.coeff(&[1, 0]), 1.0);
+    }
+
+    #[test]
+    fn exponents_up_to_lists_a_graded_basis() {
+        assert_eq!(
+            exponents_up_to(2, 1),
+            vec![vec![0, 0], vec![0, 1], vec![1, 0]]
+        );
+        assert_eq!(exponents_up_to(3, 2).len(), 10);
+        assert_eq!(exponents_up_to(0, 3), vec![Vec::<u32>::new()]);
     }
 
     #[test]

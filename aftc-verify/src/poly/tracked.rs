@@ -41,7 +41,12 @@ fn gamma(k: u64) -> Option<f64> {
 impl Tracked {
     /// Exact input data.
     pub fn exact(p: &Poly) -> Self {
-        Self { value: p.clone(), magnitude: p.abs_coeffs(), depth: 0, flags: Flags::default() }
+        Self {
+            value: p.clone(),
+            magnitude: p.abs_coeffs(),
+            depth: 0,
+            flags: Flags::default(),
+        }
     }
 
     /// The computed polynomial.
@@ -54,17 +59,22 @@ impl Tracked {
         !self.flags.inexact && !self.flags.unmodelled
     }
 
+    /// `self += c · other` for an exactly known `c`.
+    pub fn accumulate(&mut self, other: &Tracked, c: f64) {
+        self.plus_scaled(other, c);
+    }
+
     /// `self + other`.
     pub fn add(&self, other: &Tracked) -> Tracked {
         let mut r = self.clone();
-        r.plus_scaled(other, 1.0);
+        r.accumulate(other, 1.0);
         r
     }
 
     /// `self − other`.
     pub fn sub(&self, other: &Tracked) -> Tracked {
         let mut r = self.clone();
-        r.plus_scaled(other, -1.0);
+        r.accumulate(other, -1.0);
         r
     }
 
@@ -76,7 +86,7 @@ impl Tracked {
     /// `c · self` for an exactly known `c`.
     pub fn scale(&self, c: f64) -> Tracked {
         let mut r = Tracked::exact(&Poly::zero(self.value.n_vars()));
-        r.plus_scaled(self, c);
+        r.accumulate(self, c);
         r
     }
 
@@ -124,7 +134,7 @@ impl Ring for Tracked {
     fn times(&self, other: &Self) -> Self {
         let mut flags = self.flags.join(other.flags);
         let value = self.value.mul_flagged(&other.value, &mut flags);
-        let summands = self.value.len().min(other.value.len()) as u64;
+        let summands = self.value.n_terms().min(other.value.n_terms()) as u64;
         Tracked {
             value,
             magnitude: self.magnitude.mul(&other.magnitude),
@@ -136,7 +146,9 @@ impl Ring for Tracked {
     fn plus_scaled(&mut self, other: &Self, c: f64) {
         let mut flags = self.flags.join(other.flags);
         self.value = self.value.add_scaled(&other.value, c, &mut flags);
-        self.magnitude = self.magnitude.add_scaled(&other.magnitude, c.abs(), &mut Flags::default());
+        self.magnitude =
+            self.magnitude
+                .add_scaled(&other.magnitude, c.abs(), &mut Flags::default());
         self.depth = self.depth.max(other.depth + 1) + 1;
         self.flags = flags;
     }

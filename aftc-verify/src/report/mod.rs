@@ -1,2 +1,3 @@
 //! Reports built from simulation results: publication figures and more.
+pub mod figures;
 pub mod plot;

@@ -390,6 +390,8 @@ pub struct PathSample {
 pub struct RobotPath {
     /// Legend text, e.g. `"robot 1"`.
     pub label: String,
+    /// Line and marker colour (e.g. `Colour::robot(k)`).
+    pub colour: Colour,
     /// Samples in increasing time.
     pub samples: Vec<PathSample>,
 }
@@ -420,24 +422,27 @@ impl RobotPath {
 pub fn trajectory(title: &str, paths: &[RobotPath], pose_times: &[f64]) -> Figure {
     let mut panel = Panel::new("y [m]");
     let mut starts = Markers::new("start", MarkerShape::Circle, Colour::Black, false);
-    for (i, path) in paths.iter().enumerate() {
+    for path in paths {
         let points = path.samples.iter().map(|s| (s.x, s.y));
         panel
             .series
-            .push(Series::new(path.label.clone(), points, Colour::Palette(i)));
+            .push(Series::new(path.label.clone(), points, path.colour));
         let first = path.samples.first().map(|s| Pose {
             x: s.x,
             y: s.y,
             heading: 0.0,
         });
         starts.points.extend(first);
-        let mut poses = Markers::new("", MarkerShape::Triangle, Colour::Palette(i), true);
+        let mut poses = Markers::new("", MarkerShape::Triangle, path.colour, true);
         poses.points = pose_times.iter().filter_map(|&t| path.pose_at(t)).collect();
         panel.markers.push(poses);
     }
     panel.markers.push(starts);
     if !pose_times.is_empty() {
-        let times: Vec<String> = pose_times.iter().map(|t| format!("{t}")).collect();
+        let times: Vec<String> = pose_times
+            .iter()
+            .map(|t| format!("{}", (t * 100.0).round() / 100.0))
+            .collect();
         let label = format!("pose at t = {} s", times.join(", "));
         panel.markers.push(Markers::new(
             label,
@@ -1553,6 +1558,7 @@ mod tests {
     fn trajectory_has_a_path_per_robot_and_poses() {
         let path = |k: usize| RobotPath {
             label: format!("robot {k}"),
+            colour: Colour::robot(k),
             samples: (0..50)
                 .map(|i| PathSample {
                     t: 0.1 * i as f64,
@@ -1610,6 +1616,7 @@ mod tests {
                 "empty",
                 &[RobotPath {
                     label: "r".into(),
+                    colour: Colour::Black,
                     samples: vec![],
                 }],
                 &[1.0],

@@ -10,7 +10,9 @@ use crate::expr::ast::Rel;
 
 const CLAIM_KINDS: &[Kind] = &[Kind::Param, Kind::PlantParam];
 const CONTEXT: &str = "a claim (it may use its domain's variables, its `let`s and parameters)";
-const KEYS: &[&str] = &["eq", "name", "expect", "enough", "lhs", "rel", "rhs", "domain", "assume", "let", "note"];
+const KEYS: &[&str] = &[
+    "eq", "name", "expect", "enough", "lhs", "rel", "rhs", "domain", "assume", "let", "note",
+];
 
 fn rel(f: Option<Field<'_>>) -> Result<Rel, SpecError> {
     let Some(f) = f else { return Ok(Rel::Le) };
@@ -19,17 +21,23 @@ fn rel(f: Option<Field<'_>>) -> Result<Rel, SpecError> {
         "<" => Ok(Rel::Lt),
         ">=" => Ok(Rel::Ge),
         ">" => Ok(Rel::Gt),
-        other => Err(f.error(format!("expected one of `<=`, `<`, `>=`, `>`, found `{other}`"))),
+        other => Err(f.error(format!(
+            "expected one of `<=`, `<`, `>=`, `>`, found `{other}`"
+        ))),
     }
 }
 
 fn expect(f: Option<Field<'_>>) -> Result<Expect, SpecError> {
-    let Some(f) = f else { return Ok(Expect::Unknown) };
+    let Some(f) = f else {
+        return Ok(Expect::Unknown);
+    };
     match f.str()? {
         "holds" => Ok(Expect::Holds),
         "fails" => Ok(Expect::Fails),
         "unknown" => Ok(Expect::Unknown),
-        other => Err(f.error(format!("expected `holds`, `fails` or `unknown`, found `{other}`"))),
+        other => Err(f.error(format!(
+            "expected `holds`, `fails` or `unknown`, found `{other}`"
+        ))),
     }
 }
 
@@ -80,10 +88,13 @@ impl Cx<'_> {
         if let Some(af) = cf.get("assume") {
             for a in af.items()? {
                 let form = a.formula()?;
-                let chain = crate::expr::parse::parse_condition(&form.text).map_err(|e| form.error(self.src, &e.span, e.message))?;
+                let chain = crate::expr::parse::parse_condition(&form.text)
+                    .map_err(|e| form.error(self.src, &e.span, e.message))?;
                 for cond in chain {
-                    let l = self.lower_ast(&form, &cond.lhs, CLAIM_KINDS, None, &locals, CONTEXT)?;
-                    let rr = self.lower_ast(&form, &cond.rhs, CLAIM_KINDS, None, &locals, CONTEXT)?;
+                    let l =
+                        self.lower_ast(&form, &cond.lhs, CLAIM_KINDS, None, &locals, CONTEXT)?;
+                    let rr =
+                        self.lower_ast(&form, &cond.rhs, CLAIM_KINDS, None, &locals, CONTEXT)?;
                     assume.push((l, cond.rel, rr));
                 }
             }

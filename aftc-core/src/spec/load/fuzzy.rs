@@ -22,12 +22,33 @@ use crate::expr::format_num;
 
 /// A formula the loader writes itself, located at the field that caused it.
 fn synthetic(field: &Field<'_>, text: String) -> Formula {
-    Formula { text, offset: None, field: field.path().to_string(), whole: field.range() }
+    Formula {
+        text,
+        offset: None,
+        field: field.path().to_string(),
+        whole: field.range(),
+    }
 }
 
-fn synthetic_item(field: &Field<'_>, name: String, text: String, eq: &Option<String>) -> Result<Item, SpecError> {
+fn synthetic_item(
+    field: &Field<'_>,
+    name: String,
+    text: String,
+    eq: &Option<String>,
+) -> Result<Item, SpecError> {
     let (body, ast) = parse_formula(field.src, synthetic(field, text))?;
-    Ok(Item { name, kind: Kind::CtrlSignal, key_span: field.range(), eq: eq.clone(), body, ast, init: None, domain: None, bound: None, locals: Vec::new() })
+    Ok(Item {
+        name,
+        kind: Kind::CtrlSignal,
+        key_span: field.range(),
+        eq: eq.clone(),
+        body,
+        ast,
+        init: None,
+        domain: None,
+        bound: None,
+        locals: Vec::new(),
+    })
 }
 
 /// Expands `[controller.fuzzy]` into signals and states.
@@ -37,16 +58,27 @@ pub fn expand(f: &Field<'_>) -> Result<Vec<Item>, SpecError> {
     let b = Fields::new(&bf, &["name", "inputs", "centres", "width", "eq"])?;
     let name = b.req("name")?.str()?.to_string();
     let eq = opt_str(b.get("eq"))?;
-    let inputs: Vec<String> = b.req("inputs")?.items()?.iter().map(|i| i.str().map(str::to_string)).collect::<Result<_, _>>()?;
+    let inputs: Vec<String> = b
+        .req("inputs")?
+        .items()?
+        .iter()
+        .map(|i| i.str().map(str::to_string))
+        .collect::<Result<_, _>>()?;
     let cf = b.req("centres")?;
-    let centres: Vec<f64> = cf.items()?.iter().map(Field::number).collect::<Result<_, _>>()?;
+    let centres: Vec<f64> = cf
+        .items()?
+        .iter()
+        .map(Field::number)
+        .collect::<Result<_, _>>()?;
     let width_f = b.req("width")?;
     let width = width_f.number()?;
     if centres.is_empty() || inputs.is_empty() {
         return Err(bf.error("a fuzzy basis needs at least one input and one centre"));
     }
     if width <= 0.0 {
-        return Err(width_f.error(format!("the width of the Gaussian rules must be positive, found {width}")));
+        return Err(width_f.error(format!(
+            "the width of the Gaussian rules must be positive, found {width}"
+        )));
     }
     let mut items = basis_items(&bf, &name, &inputs, &centres, width, &eq)?;
     if let Some(af) = fz.get("approximators") {
@@ -57,13 +89,28 @@ pub fn expand(f: &Field<'_>) -> Result<Vec<Item>, SpecError> {
     Ok(items)
 }
 
-fn basis_items(f: &Field<'_>, name: &str, inputs: &[String], centres: &[f64], width: f64, eq: &Option<String>) -> Result<Vec<Item>, SpecError> {
+fn basis_items(
+    f: &Field<'_>,
+    name: &str,
+    inputs: &[String],
+    centres: &[f64],
+    width: f64,
+    eq: &Option<String>,
+) -> Result<Vec<Item>, SpecError> {
     let k = centres.len();
     let mut items = Vec::new();
     let two_w2 = format_num(2.0 * width * width);
     for (i, c) in centres.iter().enumerate() {
-        let sq: Vec<String> = inputs.iter().map(|x| format!("({x} - ({}))^2", format_num(*c))).collect();
-        items.push(synthetic_item(f, format!("{name}_e{}", i + 1), format!("-({})/{two_w2}", sq.join(" + ")), eq)?);
+        let sq: Vec<String> = inputs
+            .iter()
+            .map(|x| format!("({x} - ({}))^2", format_num(*c)))
+            .collect();
+        items.push(synthetic_item(
+            f,
+            format!("{name}_e{}", i + 1),
+            format!("-({})/{two_w2}", sq.join(" + ")),
+            eq,
+        )?);
     }
     let mut max = format!("{name}_e{k}");
     for i in (1..k).rev() {
@@ -72,9 +119,19 @@ fn basis_items(f: &Field<'_>, name: &str, inputs: &[String], centres: &[f64], wi
     items.push(synthetic_item(f, format!("{name}_max"), max, eq)?);
     let u = |i: usize| format!("exp({name}_e{i} - {name}_max)");
     let sum: Vec<String> = (1..=k).map(u).collect();
-    items.push(synthetic_item(f, format!("{name}_sum"), sum.join(" + "), eq)?);
+    items.push(synthetic_item(
+        f,
+        format!("{name}_sum"),
+        sum.join(" + "),
+        eq,
+    )?);
     for i in 1..=k {
-        items.push(synthetic_item(f, format!("{name}_{i}"), format!("{}/{name}_sum", u(i)), eq)?);
+        items.push(synthetic_item(
+            f,
+            format!("{name}_{i}"),
+            format!("{}/{name}_sum", u(i)),
+            eq,
+        )?);
     }
     Ok(items)
 }

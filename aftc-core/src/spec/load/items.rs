@@ -54,29 +54,73 @@ const SIGNAL_KEYS: &[&str] = &["body", "eq", "unit", "doc", "domain", "bound"];
 const STATE_KEYS: &[&str] = &["init", "rate", "eq", "unit", "doc", "domain", "bound"];
 
 /// One signal or output entry.
-pub fn signal(src: &Source, key: &str, key_span: Range<usize>, f: &Field<'_>, kind: Kind) -> Result<Item, SpecError> {
+pub fn signal(
+    src: &Source,
+    key: &str,
+    key_span: Range<usize>,
+    f: &Field<'_>,
+    kind: Kind,
+) -> Result<Item, SpecError> {
     let (body, eq, domain, bound) = if f.value.is_table() {
         let t = Fields::new(f, SIGNAL_KEYS)?;
         let fm = |k: &str| t.get(k).map(|x| x.formula()).transpose();
-        (t.req("body")?.formula()?, opt_str(t.get("eq"))?, fm("domain")?, fm("bound")?)
+        (
+            t.req("body")?.formula()?,
+            opt_str(t.get("eq"))?,
+            fm("domain")?,
+            fm("bound")?,
+        )
     } else {
         (f.formula()?, None, None, None)
     };
     let (body, ast) = parse_formula(src, body)?;
-    Ok(Item { name: key.to_string(), kind, key_span, eq, body, ast, init: None, domain, bound, locals: Vec::new() })
+    Ok(Item {
+        name: key.to_string(),
+        kind,
+        key_span,
+        eq,
+        body,
+        ast,
+        init: None,
+        domain,
+        bound,
+        locals: Vec::new(),
+    })
 }
 
 /// One state entry: `{ init, rate, eq }`.
-pub fn state(src: &Source, key: &str, key_span: Range<usize>, f: &Field<'_>, kind: Kind) -> Result<Item, SpecError> {
+pub fn state(
+    src: &Source,
+    key: &str,
+    key_span: Range<usize>,
+    f: &Field<'_>,
+    kind: Kind,
+) -> Result<Item, SpecError> {
     let t = Fields::new(f, STATE_KEYS)?;
     let (body, ast) = parse_formula(src, t.req("rate")?.formula()?)?;
     let init = Some(parse_formula(src, t.req("init")?.formula()?)?);
     let fm = |k: &str| t.get(k).map(|x| x.formula()).transpose();
-    Ok(Item { name: key.to_string(), kind, key_span, eq: opt_str(t.get("eq"))?, body, ast, init, domain: fm("domain")?, bound: fm("bound")?, locals: Vec::new() })
+    Ok(Item {
+        name: key.to_string(),
+        kind,
+        key_span,
+        eq: opt_str(t.get("eq"))?,
+        body,
+        ast,
+        init,
+        domain: fm("domain")?,
+        bound: fm("bound")?,
+        locals: Vec::new(),
+    })
 }
 
 /// The `signals`, `states` (and `outputs`) tables of a part.
-pub fn parse(part: &Fields<'_>, sig: Kind, st: Kind, outputs: Option<Field<'_>>) -> Result<Vec<Item>, SpecError> {
+pub fn parse(
+    part: &Fields<'_>,
+    sig: Kind,
+    st: Kind,
+    outputs: Option<Field<'_>>,
+) -> Result<Vec<Item>, SpecError> {
     let mut out = Vec::new();
     let groups = [(part.get("signals"), sig), (outputs, Kind::Output)];
     for (f, kind) in groups {
@@ -107,8 +151,16 @@ pub fn dependency_order(src: &Source, items: &[Item]) -> Result<Vec<usize>, Spec
     let deps = |i: usize| {
         let mut names = Vec::new();
         names_in(&items[i].ast, &mut names);
-        let mut d: Vec<usize> = names.iter().filter_map(|(n, _)| index.get(n.as_str()).copied()).collect();
-        d.extend(items[i].locals.iter().filter_map(|(_, target)| index.get(target.as_str()).copied()));
+        let mut d: Vec<usize> = names
+            .iter()
+            .filter_map(|(n, _)| index.get(n.as_str()).copied())
+            .collect();
+        d.extend(
+            items[i]
+                .locals
+                .iter()
+                .filter_map(|(_, target)| index.get(target.as_str()).copied()),
+        );
         d
     };
     let mut state = vec![0u8; items.len()]; // 0 new, 1 on the stack, 2 done
@@ -119,13 +171,26 @@ pub fn dependency_order(src: &Source, items: &[Item]) -> Result<Vec<usize>, Spec
         visit(root, &deps, &mut state, &mut order, &mut Vec::new()).map_err(|cycle| {
             let names: Vec<&str> = cycle.iter().map(|&i| items[i].name.as_str()).collect();
             let first = &items[cycle[0]];
-            src.error(first.key_span.clone(), &first.name, format!("signals depend on each other in a cycle: {}", names.join(" → ")))
+            src.error(
+                first.key_span.clone(),
+                &first.name,
+                format!(
+                    "signals depend on each other in a cycle: {}",
+                    names.join(" → ")
+                ),
+            )
         })?;
     }
     Ok(order)
 }
 
-fn visit(i: usize, deps: &dyn Fn(usize) -> Vec<usize>, state: &mut [u8], order: &mut Vec<usize>, stack: &mut Vec<usize>) -> Result<(), Vec<usize>> {
+fn visit(
+    i: usize,
+    deps: &dyn Fn(usize) -> Vec<usize>,
+    state: &mut [u8],
+    order: &mut Vec<usize>,
+    stack: &mut Vec<usize>,
+) -> Result<(), Vec<usize>> {
     match state[i] {
         2 => return Ok(()),
         1 => {

@@ -11,21 +11,45 @@ use std::collections::HashMap;
 
 impl Cx<'_> {
     /// The entries of `[params]` (or `[plant.params]` when `plant`).
-    pub fn params(&mut self, f: Option<Field<'_>>, plant: bool, n: usize) -> Result<Vec<Param>, SpecError> {
+    pub fn params(
+        &mut self,
+        f: Option<Field<'_>>,
+        plant: bool,
+        n: usize,
+    ) -> Result<Vec<Param>, SpecError> {
         let Some(f) = f else { return Ok(Vec::new()) };
-        let kinds: &[Kind] = if plant { &[Kind::Param, Kind::PlantParam] } else { &[Kind::Param] };
-        let context = if plant { "a plant parameter (it may use earlier parameters)" } else { "a parameter (it may use earlier parameters)" };
+        let kinds: &[Kind] = if plant {
+            &[Kind::Param, Kind::PlantParam]
+        } else {
+            &[Kind::Param]
+        };
+        let context = if plant {
+            "a plant parameter (it may use earlier parameters)"
+        } else {
+            "a parameter (it may use earlier parameters)"
+        };
         let mut out = Vec::new();
         for e in f.entries()? {
             let (vf, eq, unit) = if e.field.value.is_table() {
                 let t = Fields::new(&e.field, &["value", "eq", "unit", "doc"])?;
-                (t.req("value")?, opt_str(t.get("eq"))?, opt_str(t.get("unit"))?)
+                (
+                    t.req("value")?,
+                    opt_str(t.get("eq"))?,
+                    opt_str(t.get("unit"))?,
+                )
             } else {
                 (e.field.clone(), None, None)
             };
-            let per: Vec<Field<'_>> = if vf.value.is_array() { vf.items()? } else { vec![vf.clone(); n] };
+            let per: Vec<Field<'_>> = if vf.value.is_array() {
+                vf.items()?
+            } else {
+                vec![vf.clone(); n]
+            };
             if per.len() != n {
-                return Err(vf.error(format!("expected one value per follower ({n}), found {}", per.len())));
+                return Err(vf.error(format!(
+                    "expected one value per follower ({n}), found {}",
+                    per.len()
+                )));
             }
             let mut values = Vec::with_capacity(n);
             for item in &per {
@@ -35,14 +59,28 @@ impl Cx<'_> {
             let kind = if plant { Kind::PlantParam } else { Kind::Param };
             let sym = self.declare(e.key, kind, e.key_span.clone())?;
             let formula = vf.src.text.get(vf.range()).unwrap_or_default().to_string();
-            out.push(Param { name: e.key.to_string(), sym, values, plant, eq, unit, formula, span: e.key_span.clone() });
+            out.push(Param {
+                name: e.key.to_string(),
+                sym,
+                values,
+                plant,
+                eq,
+                unit,
+                formula,
+                span: e.key_span.clone(),
+            });
         }
         Ok(out)
     }
 }
 
 /// Values of every parameter of follower `f`, with `overrides` (param index → value).
-fn follower_values(g: &Graph, params: &[Param], f: usize, overrides: &[(usize, f64)]) -> Result<Vec<f64>, (usize, f64)> {
+fn follower_values(
+    g: &Graph,
+    params: &[Param],
+    f: usize,
+    overrides: &[(usize, f64)],
+) -> Result<Vec<f64>, (usize, f64)> {
     let mut vals: Vec<f64> = Vec::with_capacity(params.len());
     let index: HashMap<Sym, usize> = params.iter().enumerate().map(|(i, p)| (p.sym, i)).collect();
     for (i, p) in params.iter().enumerate() {
@@ -79,14 +117,23 @@ impl Spec {
     ///
     /// # Errors
     /// [`OverrideError`] for an unknown mode or parameter, or a failed requirement.
-    pub fn param_table(&self, mode: Option<&str>, sets: &[(String, f64)]) -> Result<ParamTable, OverrideError> {
+    pub fn param_table(
+        &self,
+        mode: Option<&str>,
+        sets: &[(String, f64)],
+    ) -> Result<ParamTable, OverrideError> {
         let mut per_follower: Vec<Vec<(usize, f64)>> = vec![Vec::new(); self.followers.len()];
         if let Some(m) = mode {
             let Some(md) = self.modes.iter().find(|x| x.name == m) else {
                 let known: Vec<&str> = self.modes.iter().map(|x| x.name.as_str()).collect();
-                return Err(OverrideError::UnknownMode { name: m.to_string(), known: known.join(", ") });
+                return Err(OverrideError::UnknownMode {
+                    name: m.to_string(),
+                    known: known.join(", "),
+                });
             };
-            per_follower.iter_mut().for_each(|o| o.extend(md.overrides.iter().copied()));
+            per_follower
+                .iter_mut()
+                .for_each(|o| o.extend(md.overrides.iter().copied()));
         }
         for (name, v) in sets {
             let (pname, robot) = match name.split_once('@') {
@@ -95,7 +142,10 @@ impl Spec {
             };
             let Some(i) = self.param_index(pname) else {
                 let hint = suggest(pname, self.params.iter().map(|p| p.name.as_str()));
-                return Err(OverrideError::UnknownParam { name: name.clone(), hint });
+                return Err(OverrideError::UnknownParam {
+                    name: name.clone(),
+                    hint,
+                });
             };
             for (f, o) in per_follower.iter_mut().enumerate() {
                 if robot.is_none_or(|r| self.followers[f] == r) {
@@ -106,7 +156,10 @@ impl Spec {
         let mut values = Vec::new();
         for (f, o) in per_follower.iter().enumerate() {
             let vals = follower_values(&self.graph, &self.params, f, o).map_err(|(i, v)| {
-                OverrideError::Requirement(format!("parameter `{}` of follower {} is {v}", self.params[i].name, self.followers[f]))
+                OverrideError::Requirement(format!(
+                    "parameter `{}` of follower {} is {v}",
+                    self.params[i].name, self.followers[f]
+                ))
             })?;
             if let Some((_, msg)) = self.failed_requirement(&vals, f) {
                 return Err(OverrideError::Requirement(msg));
@@ -119,14 +172,29 @@ impl Spec {
     /// The first requirement that fails for follower `f`: its index and a message.
     fn failed_requirement(&self, vals: &[f64], f: usize) -> Option<(usize, String)> {
         self.requires.iter().enumerate().find_map(|(k, r)| {
-            let (a, b) = (eval_with_params(self, r.lhs, vals, 0.0), eval_with_params(self, r.rhs, vals, 0.0));
+            let (a, b) = (
+                eval_with_params(self, r.lhs, vals, 0.0),
+                eval_with_params(self, r.rhs, vals, 0.0),
+            );
             (!r.rel.holds(a, b)).then(|| {
                 let mut names = Vec::new();
                 for id in [r.lhs, r.rhs] {
                     collect_params(self, id, &mut names);
                 }
-                let list: Vec<String> = names.iter().map(|&i| format!("{} = {}", self.params[i].name, vals[i])).collect();
-                (k, format!("requirement `{}` (`{}`) does not hold for follower {}: {}", r.name, r.text, self.followers[f], list.join(", ")))
+                let list: Vec<String> = names
+                    .iter()
+                    .map(|&i| format!("{} = {}", self.params[i].name, vals[i]))
+                    .collect();
+                (
+                    k,
+                    format!(
+                        "requirement `{}` (`{}`) does not hold for follower {}: {}",
+                        r.name,
+                        r.text,
+                        self.followers[f],
+                        list.join(", ")
+                    ),
+                )
             })
         })
     }
@@ -152,7 +220,11 @@ pub fn validate(spec: &Spec) -> Result<(), SpecError> {
     for f in 0..spec.followers.len() {
         let vals = follower_values(&spec.graph, &spec.params, f, &[]).map_err(|(i, v)| {
             let p = &spec.params[i];
-            src.error(p.span.clone(), &format!("params.{}", p.name), format!("evaluates to {v} for follower {}", spec.followers[f]))
+            src.error(
+                p.span.clone(),
+                &format!("params.{}", p.name),
+                format!("evaluates to {v} for follower {}", spec.followers[f]),
+            )
         })?;
         if let Some((k, msg)) = spec.failed_requirement(&vals, f) {
             let r = &spec.requires[k];
@@ -169,14 +241,31 @@ fn check_faults(spec: &Spec, vals: &[f64], f: usize) -> Result<(), SpecError> {
     let fl = &spec.faults;
     for (c, ch) in fl.channels.iter().enumerate() {
         let Some(b) = &ch.within else { continue };
-        let cases = std::iter::once(("healthy value".to_string(), ch.healthy, 0.0, 0.0, ch.span.clone()))
-            .chain(fl.windows.iter().map(|w| (format!("window `{}`", w.name), w.values[c], w.from, w.to, w.span.clone())));
+        let cases = std::iter::once((
+            "healthy value".to_string(),
+            ch.healthy,
+            0.0,
+            0.0,
+            ch.span.clone(),
+        ))
+        .chain(fl.windows.iter().map(|w| {
+            (
+                format!("window `{}`", w.name),
+                w.values[c],
+                w.from,
+                w.to,
+                w.span.clone(),
+            )
+        }));
         for (what, e, from, to, span) in cases {
             for k in 0..256 {
                 let t = from + (to - from) * f64::from(k) / 256.0;
                 let v = eval_with_params(spec, e, vals, t);
                 if !inside(spec, b, vals, v) {
-                    let msg = format!("{what} sets `{}` = {v} at t = {t} s for follower {}, outside {}", ch.name, spec.followers[f], b.text);
+                    let msg = format!(
+                        "{what} sets `{}` = {v} at t = {t} s for follower {}, outside {}",
+                        ch.name, spec.followers[f], b.text
+                    );
                     return Err(spec.source.error(span, "faults", msg));
                 }
             }

@@ -1,0 +1,191 @@
+//! Bernstein expansion on subdivided patches (no solver).
+
+use super::{BernsteinPatch, CertBody, Certificate, CertifySettings, Inconclusive, UnitMap};
+use crate::poly::Poly;
+
+/// `C(n, k)` for `k <= n` as f64 (exact while it fits in 53 bits).
+fn binomial(n: u32, k: u32) -> f64 {
+    (0..k).fold(1.0, |acc, i| acc * f64::from(n - i) / f64::from(i + 1))
+}
+
+/// Row-major strides for the tensor of sizes `degree_i + 1`.
+fn strides(degree: &[u32]) -> Vec<usize> {
+    let mut s = vec![1; degree.len()];
+    for i in (0..degree.len().saturating_sub(1)).rev() {
+        s[i] = s[i + 1] * (degree[i + 1] as usize + 1);
+    }
+    s
+}
+
+/// The product-basis coefficients of `q` (in `u`, of degree `<= degree_i` in `u_i`):
+/// along each axis, `c_j = Σ_{k<=j} C(d − k, j − k) a_k` turns monomial coefficients `a_k`
+/// into coefficients of `u^j (1 − u)^{d−j}`.
+fn product_coefficients(q: &Poly, degree: &[u32]) -> Vec<f64> {
+    let st = strides(degree);
+    let size: usize = degree.iter().map(|&d| d as usize + 1).product();
+    let mut c = vec![0.0; size];
+    for (e, v) in q.terms() {
+        c[e.iter()
+            .zip(&st)
+            .map(|(&k, s)| k as usize * s)
+            .sum::<usize>()] = v;
+    }
+    for (axis, &d) in degree.iter().enumerate() {
+        let (stride, len) = (st[axis], d as usize + 1);
+        for base in (0..size).filter(|f| (f / stride) % len == 0) {
+            let old: Vec<f64> = (0..len).map(|k| c[base + k * stride]).collect();
+            for j in 0..len {
+                c[base + j * stride] = (0..=j)
+                    .map(|k| binomial(d - k as u32, (j - k) as u32) * old[k])
+                    .sum();
+            }
+        }
+    }
+    c
+}
+
+/// The multi-index of flat position `flat`.
+fn multi_index(flat: usize, degree: &[u32]) -> Vec<u32> {
+    let st = strides(degree);
+    st.iter()
+        .zip(degree)
+        .map(|(s, &d)| ((flat / s) % (d as usize + 1)) as u32)
+        .collect()
+}
+
+/// The expansion of `p` on the patch `bx`.
+fn expand(p: &Poly, bx: &[(f64, f64)], min_degree: u32) -> Result<BernsteinPatch, Inconclusive> {
+    let map = UnitMap::zero_one(bx);
+    let q = super::mapped(p, &map)?;
+    let degree: Vec<u32> = (0..p.n_vars())
+        .map(|i| q.degree_in(i).max(min_degree))
+        .collect();
+    Ok(BernsteinPatch {
+        lo: bx.iter().map(|s| s.0).collect(),
+        hi: bx.iter().map(|s| s.1).collect(),
+        coeffs: product_coefficients(&q, &degree),
+        degree,
+        map,
+    })
+}
+
+/// What to do with an expanded patch.
+enum Verdict {
+    Accept,
+    Split,
+    Violated(Vec<f64>, f64),
+}
+
+fn verdict(p: &Poly, patch: &BernsteinPatch, strict: bool) -> Verdict {
+    let ok = |v: f64| if strict { v > 0.0 } else { v >= 0.0 };
+    let bernstein = |flat: usize| {
+        let j = multi_index(flat, &patch.degree);
+        patch.coeffs[flat]
+            / j.iter()
+                .zip(&patch.degree)
+                .map(|(&j, &d)| binomial(d, j))
+                .product::<f64>()
+    };
+    if (0..patch.coeffs.len()).all(|f| ok(bernstein(f))) {
+        return Verdict::Accept;
+    }
+    // Corner coefficients are the values at the corners.
+    for flat in 0..patch.coeffs.len() {
+        let j = multi_index(flat, &patch.degree);
+        if j.iter().zip(&patch.degree).all(|(&j, &d)| j == 0 || j == d) && !ok(bernstein(flat)) {
+            let point: Vec<f64> = (0..j.len())
+                .map(|i| if j[i] == 0 { patch.lo[i] } else { patch.hi[i] })
+                .collect();
+            match p.eval(&point) {
+                Ok(value) if !ok(value) => return Verdict::Violated(point, value),
+                _ => {}
+            }
+        }
+    }
+    Verdict::Split
+}
+
+/// The halves of `bx` across its widest side, `None` when it cannot be split.
+fn split(bx: &[(f64, f64)]) -> Option<[Vec<(f64, f64)>; 2]> {
+    let (dim, &(lo, hi)) = bx
+        .iter()
+        .enumerate()
+        .max_by(|a, b| (a.1.1 - a.1.0).total_cmp(&(b.1.1 - b.1.0)))?;
+    let mid = lo + (hi - lo) / 2.0;
+    if !(lo < mid && mid < hi) {
+        return None;
+    }
+    let (mut a, mut b) = (bx.to_vec(), bx.to_vec());
+    a[dim].1 = mid;
+    b[dim].0 = mid;
+    Some([a, b])
+}
+
+/// Bernstein certificate of `p >= 0` (`> 0`) on `bx`, bisecting patches until every patch's
+/// Bernstein coefficients are nonnegative (positive).
+pub(super) fn certify(
+    p: &Poly,
+    bx: &[(f64, f64)],
+    s: &CertifySettings,
+) -> Result<Certificate, Inconclusive> {
+    let mut todo = vec![bx.to_vec()];
+    let mut patches = Vec::new();
+    while let Some(b) = todo.pop() {
+        if patches.len() + todo.len() >= s.max_patches {
+            return Err(Inconclusive::Subdivision {
+                patches: patches.len(),
+                reason: "patch budget exhausted",
+            });
+        }
+        let patch = expand(p, &b, s.degree)?;
+        match verdict(p, &patch, s.strict) {
+            Verdict::Accept => patches.push(patch),
+            Verdict::Violated(point, value) => return Err(Inconclusive::Violated { point, value }),
+            Verdict::Split => match split(&b) {
+                Some(halves) => todo.extend(halves),
+                None => {
+                    return Err(Inconclusive::Subdivision {
+                        patches: patches.len(),
+                        reason: "patch too thin to split",
+                    });
+                }
+            },
+        }
+    }
+    Ok(Certificate {
+        poly: p.clone(),
+        bx: bx.to_vec(),
+        body: CertBody::Bernstein { patches },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn product_coefficients_reproduce_the_polynomial() {
+        // q = 1 − 2u² + u⁴ on [0,1]: coefficients of u^j (1−u)^{4−j} are C(4,j)·b_j with
+        // Bernstein coefficients b = [1, 1, 2/3, 0, 0].
+        let u = Poly::var(0, 1);
+        let q = &(&u.pow(4) - &u.pow(2).scale(2.0)) + &Poly::constant(1.0, 1);
+        let c = product_coefficients(&q, &[4]);
+        assert_eq!(c, vec![1.0, 4.0, 4.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn tensor_coefficients_of_a_product() {
+        // u0·u1 with degree (1, 2): only j = (1, ·) terms, c_(1,j1) = C(2−1, j1−1) for j1 >= 1.
+        let q = &Poly::var(0, 2) * &Poly::var(1, 2);
+        let c = product_coefficients(&q, &[1, 2]);
+        assert_eq!(c, vec![0.0, 0.0, 0.0, 0.0, 1.0, 1.0]);
+        assert_eq!(multi_index(4, &[1, 2]), vec![1, 1]);
+    }
+
+    #[test]
+    fn split_halves_the_widest_side() {
+        let [a, b] = split(&[(0.0, 1.0), (-2.0, 2.0)]).unwrap();
+        assert_eq!((a[1], b[1]), ((-2.0, 0.0), (0.0, 2.0)));
+        assert!(split(&[(1.0, 1.0)]).is_none());
+    }
+}
