@@ -356,12 +356,20 @@ fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
     };
     match b {
         Block::Reference => {
-            let o = spec
+            // The exports first (followers index them), then the rest of the reference.
+            let exported = |d: &&Def| spec.exports.contains(&d.name);
+            let mut o: Vec<Output> = spec
                 .exports
                 .iter()
                 .filter_map(|e| spec.reference.iter().find(|d| &d.name == e))
                 .map(|d| out(d, Role::Export))
                 .collect();
+            o.extend(
+                spec.reference
+                    .iter()
+                    .filter(|d| !exported(d))
+                    .map(|d| out(d, Role::Signal)),
+            );
             (t, o, HashMap::new())
         }
         Block::Faults => {
