@@ -248,6 +248,8 @@ pub struct Window {
     pub to: f64,
     /// One formula of `t` per channel (the healthy value where the window sets none).
     pub values: Vec<Id>,
+    /// Where each channel's value is written (the channel's definition for healthy ones).
+    pub value_spans: Vec<Range<usize>>,
     /// Its byte range in the file.
     pub span: Range<usize>,
 }

@@ -75,6 +75,7 @@ impl Cx<'_> {
             return Err(to_f.error("a window cannot be longer than the schedule's period"));
         }
         let mut values: Vec<_> = channels.iter().map(|c| c.healthy).collect();
+        let mut value_spans: Vec<_> = channels.iter().map(|c| c.span.clone()).collect();
         for e in wf.req("set")?.entries()? {
             let Some(i) = channels.iter().position(|c| c.name == e.key) else {
                 let hint = super::super::suggest(e.key, channels.iter().map(|c| c.name.as_str()));
@@ -85,12 +86,14 @@ impl Cx<'_> {
                 ));
             };
             values[i] = self.formula(&e.field.formula()?, FAULT_KINDS, &[], CONTEXT)?;
+            value_spans[i] = e.field.range();
         }
         Ok(Window {
             name,
             from,
             to,
             values,
+            value_spans,
             span: w.range(),
         })
     }

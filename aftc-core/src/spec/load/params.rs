@@ -235,38 +235,52 @@ pub fn validate(spec: &Spec) -> Result<(), SpecError> {
     Ok(())
 }
 
-/// Samples each fault window's values over its duration and checks them against the
+/// One value a fault channel takes: where it is written, and over which times.
+struct FaultValue {
+    what: String,
+    field: String,
+    expr: Id,
+    times: (f64, f64),
+    span: core::ops::Range<usize>,
+}
+
+/// Every value channel `c` takes: healthy, then in each window.
+fn fault_values(spec: &Spec, c: usize) -> Vec<FaultValue> {
+    let (fl, ch) = (&spec.faults, &spec.faults.channels[c]);
+    let healthy = FaultValue {
+        what: "the healthy value".into(),
+        field: format!("faults.channels.{}", ch.name),
+        expr: ch.healthy,
+        times: (0.0, 0.0),
+        span: ch.span.clone(),
+    };
+    let windows = fl.windows.iter().enumerate().map(|(k, w)| FaultValue {
+        what: format!("window `{}`", w.name),
+        field: format!("faults.windows[{k}].set.{}", ch.name),
+        expr: w.values[c],
+        times: (w.from, w.to),
+        span: w.value_spans[c].clone(),
+    });
+    std::iter::once(healthy).chain(windows).collect()
+}
+
+/// Samples each fault value over its window (256 times) and checks it against the
 /// channel's `within`.
 fn check_faults(spec: &Spec, vals: &[f64], f: usize) -> Result<(), SpecError> {
-    let fl = &spec.faults;
-    for (c, ch) in fl.channels.iter().enumerate() {
+    for (c, ch) in spec.faults.channels.iter().enumerate() {
         let Some(b) = &ch.within else { continue };
-        let cases = std::iter::once((
-            "healthy value".to_string(),
-            ch.healthy,
-            0.0,
-            0.0,
-            ch.span.clone(),
-        ))
-        .chain(fl.windows.iter().map(|w| {
-            (
-                format!("window `{}`", w.name),
-                w.values[c],
-                w.from,
-                w.to,
-                w.span.clone(),
-            )
-        }));
-        for (what, e, from, to, span) in cases {
+        for fv in fault_values(spec, c) {
+            let (from, to) = fv.times;
             for k in 0..256 {
                 let t = from + (to - from) * f64::from(k) / 256.0;
-                let v = eval_with_params(spec, e, vals, t);
+                let v = eval_with_params(spec, fv.expr, vals, t);
                 if !inside(spec, b, vals, v) {
+                    let robot = spec.followers[f];
                     let msg = format!(
-                        "{what} sets `{}` = {v} at t = {t} s for follower {}, outside {}",
-                        ch.name, spec.followers[f], b.text
+                        "{} sets `{}` = {v} at t = {t} s for follower {robot}, outside {}",
+                        fv.what, ch.name, b.text
                     );
-                    return Err(spec.source.error(span, "faults", msg));
+                    return Err(spec.source.error(fv.span, &fv.field, msg));
                 }
             }
         }
