@@ -42,8 +42,15 @@ fn closed_form(s: f64, sh: f64, sl: f64) -> f64 {
 fn rel_err(s: f64, sh: f64, sl: f64) -> f64 {
     let want = closed_form(s, sh, sl);
     let got = li2023::delta(s, sh, sl);
-    assert!(want.is_finite() && got.is_finite(), "Δ({s}, {sh}, {sl}): generated {got}, closed form {want}");
-    if want == 0.0 { got.abs() } else { ((got - want) / want).abs() }
+    assert!(
+        want.is_finite() && got.is_finite(),
+        "Δ({s}, {sh}, {sl}): generated {got}, closed form {want}"
+    );
+    if want == 0.0 {
+        got.abs()
+    } else {
+        ((got - want) / want).abs()
+    }
 }
 
 const POINTS: usize = 10_000;
@@ -70,11 +77,18 @@ fn worst(seed: u64, margin: f64, ends: bool) -> (f64, (f64, f64, f64)) {
         let sh = rng.uniform(0.1, 5.0);
         let sl = rng.uniform(0.1, 5.0);
         let s = if ends {
-            if k % 2 == 0 { sh - margin } else { -sl + margin }
+            if k % 2 == 0 {
+                sh - margin
+            } else {
+                -sl + margin
+            }
         } else {
             rng.uniform(-sl + margin, sh - margin)
         };
-        assert!(-sl + margin <= s + 1e-15 && s <= sh - margin + 1e-15, "the sampler left the domain at s = {s}");
+        assert!(
+            -sl + margin <= s + 1e-15 && s <= sh - margin + 1e-15,
+            "the sampler left the domain at s = {s}"
+        );
         let e = rel_err(s, sh, sl);
         if e > worst.0 {
             worst = (e, (s, sh, sl));
@@ -85,20 +99,35 @@ fn worst(seed: u64, margin: f64, ends: bool) -> (f64, (f64, f64, f64)) {
 
 #[test]
 fn delta_matches_the_closed_form_inside_the_domain() {
-    let (e, (s, sh, sl)) = worst(0x5eed_de17a, 1e-3, false);
-    eprintln!("Δ vs closed form, ≥ 1e-3 inside: worst relative error {e:.3e} at s = {s}, s̄ = {sh}, s̲ = {sl}");
-    assert!(e <= INSIDE_TOL, "relative error {e:e} > {INSIDE_TOL:e} at s = {s}, s̄ = {sh}, s̲ = {sl}");
+    let (e, (s, sh, sl)) = worst(0x0005_eede_017a, 1e-3, false);
+    eprintln!(
+        "Δ vs closed form, ≥ 1e-3 inside: worst relative error {e:.3e} at s = {s}, s̄ = {sh}, s̲ = {sl}"
+    );
+    assert!(
+        e <= INSIDE_TOL,
+        "relative error {e:e} > {INSIDE_TOL:e} at s = {s}, s̄ = {sh}, s̲ = {sl}"
+    );
 }
 
 #[test]
 fn delta_matches_the_closed_form_near_the_ends() {
-    let (e, (s, sh, sl)) = worst(0xe4d5_0f_d0a1, 1e-6, true);
-    eprintln!("Δ vs closed form, 1e-6 from an end: worst relative error {e:.3e} at s = {s}, s̄ = {sh}, s̲ = {sl}");
-    assert!(e <= NEAR_END_TOL, "relative error {e:e} > {NEAR_END_TOL:e} at s = {s}, s̄ = {sh}, s̲ = {sl}");
+    let (e, (s, sh, sl)) = worst(0x00e4_d50f_d0a1, 1e-6, true);
+    eprintln!(
+        "Δ vs closed form, 1e-6 from an end: worst relative error {e:.3e} at s = {s}, s̄ = {sh}, s̲ = {sl}"
+    );
+    assert!(
+        e <= NEAR_END_TOL,
+        "relative error {e:e} > {NEAR_END_TOL:e} at s = {s}, s̄ = {sh}, s̲ = {sl}"
+    );
     // Also uniformly over the whole domain up to 1e-6 from the ends.
     let (e, (s, sh, sl)) = worst(0x0bad_cafe, 1e-6, false);
-    eprintln!("Δ vs closed form, ≥ 1e-6 inside (uniform): worst relative error {e:.3e} at s = {s}, s̄ = {sh}, s̲ = {sl}");
-    assert!(e <= NEAR_END_TOL, "relative error {e:e} > {NEAR_END_TOL:e} at s = {s}, s̄ = {sh}, s̲ = {sl}");
+    eprintln!(
+        "Δ vs closed form, ≥ 1e-6 inside (uniform): worst relative error {e:.3e} at s = {s}, s̄ = {sh}, s̲ = {sl}"
+    );
+    assert!(
+        e <= NEAR_END_TOL,
+        "relative error {e:e} > {NEAR_END_TOL:e} at s = {s}, s̄ = {sh}, s̲ = {sl}"
+    );
 }
 
 #[test]

@@ -3,8 +3,10 @@
 //! `ln`, `sqrt`, `tanh`, `abs`, `min`, `max`, `atan2`), at random points:
 //!
 //! - (a) the symbolic derivative (`diff`, then `simplify`) agrees with forward-mode
-//!   automatic differentiation of the *parsed* formula by dual numbers (`num-dual`),
-//!   which shares no code with the engine's lowering, differentiation or simplification;
+//!   automatic differentiation of the *parsed* formula by dual numbers (`num-dual` for the
+//!   elementary functions; quotients and integer powers by the textbook rules, as
+//!   num-dual's forms of those under- and overflow for large magnitudes), which shares no
+//!   code with the engine's lowering, differentiation or simplification;
 //! - (b) the graph the formula lowers to, and its `simplify`d form, have the formula's value;
 //! - (c) `Graph::print` then parsing and lowering again gives the same value (round trip),
 //!   for the formula, its simplified form and its derivative.
@@ -13,8 +15,12 @@
 //! evaluation (each rounding contributes its ulp, amplified by the derivatives of what
 //! follows), so ill-conditioned formulas get the slack they need and well-conditioned ones
 //! none. Points are skipped only where the parsed formula's own value or derivative is not
-//! finite or is huge (> 1e8), or where an argument of `abs`, `sign`, `min` or `max` is
-//! within its rounding error of a kink (where the derivative is undefined).
+//! finite or is huge (> 1e8); where an argument of `abs`, `sign`, `min` or `max` is within
+//! its rounding error of a kink (the derivative is undefined there); where a divisor, or the
+//! argument of `ln`, `sqrt`, `tan` or a negative power, is within its rounding error of the
+//! singularity (the value is noise there: `x/(x/ln(x/x))` is finite only by rounding); and
+//! where `atan2` is on its branch cut (the negative x axis, where `±0` picks `±π` and the
+//! engine, folding `x*0` to `+0`, may pick the other side).
 
 use aftc_core::diff::diff;
 use aftc_core::expr::ast::{Ast, AstKind, BinOp};
@@ -42,13 +48,20 @@ struct V {
     ev: f64,
     /// Error bound of `d.eps`.
     ed: f64,
-    /// False once an argument of a non-smooth function came within rounding of its kink.
+    /// False once an argument of a non-smooth function came within rounding of its kink,
+    /// or a divisor (or the argument of `ln`, `sqrt`, `tan`, a negative power) within
+    /// rounding of its singularity: then the formula's value at the point is noise.
     smooth: bool,
 }
 
 impl V {
     fn new(re: f64, eps: f64, ev: f64, ed: f64, smooth: bool) -> V {
-        V { d: Dual64::new(re, eps), ev, ed, smooth }
+        V {
+            d: Dual64::new(re, eps),
+            ev,
+            ed,
+            smooth,
+        }
     }
     fn konst(c: f64) -> V {
         V::new(c, 0.0, 0.0, 0.0, true)
@@ -63,53 +76,78 @@ impl V {
         V { d: -self.d, ..self }
     }
     fn add(self, b: V, sign: f64) -> V {
-        let d = if sign > 0.0 { self.d + b.d } else { self.d - b.d };
+        let d = if sign > 0.0 {
+            self.d + b.d
+        } else {
+            self.d - b.d
+        };
         let ev = self.ev + b.ev + U * d.re.abs();
         let ed = self.ed + b.ed + U * d.eps.abs();
-        V { d, ev, ed, smooth: self.smooth && b.smooth }
+        V {
+            d,
+            ev,
+            ed,
+            smooth: self.smooth && b.smooth,
+        }
     }
     fn mul(self, b: V) -> V {
         let (va, da, vb, db) = (self.re(), self.eps(), b.re(), b.eps());
         let d = self.d * b.d;
         let ev = vb.abs() * self.ev + va.abs() * b.ev + self.ev * b.ev + U * d.re.abs();
-        let ed = vb.abs() * self.ed + da.abs() * b.ev + va.abs() * b.ed + db.abs() * self.ev
-            + self.ed * b.ev + self.ev * b.ed
+        let ed = vb.abs() * self.ed
+            + da.abs() * b.ev
+            + va.abs() * b.ed
+            + db.abs() * self.ev
+            + self.ed * b.ev
+            + self.ev * b.ed
             + 2.0 * U * ((da * vb).abs() + (va * db).abs());
-        V { d, ev, ed, smooth: self.smooth && b.smooth }
+        V {
+            d,
+            ev,
+            ed,
+            smooth: self.smooth && b.smooth,
+        }
     }
     fn div(self, b: V) -> V {
         let (va, da, vb, db) = (self.re(), self.eps(), b.re(), b.eps());
-        let d = self.d / b.d;
-        let q = d.re;
+        // Not num-dual's `a·(1/b)`, `(a'b − ab')/b²/b²`: `1/b²` underflows for |b| > 1e154.
+        let q = va / vb;
+        let d = Dual64::new(q, (da - q * db) / vb);
         let ib = 1.0 / vb.abs();
         let ev = self.ev * ib + q.abs() * b.ev * ib + U * q.abs();
         let ed = self.ed * ib
-            + (va * ib * ib) * b.ed
+            + (va * ib * ib).abs() * b.ed
             + (db * ib * ib).abs() * self.ev
             + ((da * ib * ib).abs() + 2.0 * (va * db).abs() * ib * ib * ib) * b.ev
             + 3.0 * U * ((da * ib).abs() + (va * db).abs() * ib * ib);
-        V { d, ev, ed: ed.abs(), smooth: self.smooth && b.smooth }
+        let smooth = self.smooth && b.smooth && V::clear_of_zero(vb, b.ev);
+        V { d, ev, ed, smooth }
     }
     /// `f(self)` given `f(x)`, `f'(x)`, `f''(x)` at the value as dual numbers compute it.
-    fn unary(self, d: Dual64, f1: f64, f2: f64) -> V {
+    /// `near` is the distance to a singularity of `f`, if it has one.
+    fn unary(self, d: Dual64, f1: f64, f2: f64, near: Option<f64>) -> V {
         let ev = f1.abs() * self.ev + 2.0 * U * d.re.abs();
         let ed = f1.abs() * self.ed + (f2 * self.eps()).abs() * self.ev + 4.0 * U * d.eps.abs();
-        V { d, ev, ed, smooth: self.smooth }
+        let smooth = self.smooth && near.is_none_or(|n| V::clear_of_zero(n, self.ev));
+        V { d, ev, ed, smooth }
     }
     fn powi(self, n: i32) -> V {
         if n == 0 {
             return V::konst(1.0);
         }
         let x = self.re();
-        let d = self.d.powi(n);
         let nf = f64::from(n);
+        // Not num-dual's `powi`, whose `x^(n−3)·x·x·x` underflows for large `x` and `n < 0`.
+        let d = Dual64::new(x.powi(n), nf * x.powi(n - 1) * self.eps());
         let f1 = nf * x.powi(n - 1);
         let f2 = nf * (nf - 1.0) * x.powi(n - 2);
         // Repeated squaring: about two roundings per bit of |n|, one more for 1/x^|n|.
         let c = 2.0 * (32 - n.unsigned_abs().leading_zeros()) as f64 + 2.0;
         let ev = f1.abs() * self.ev + c * U * d.re.abs();
-        let ed = f1.abs() * self.ed + (f2 * self.eps()).abs() * self.ev + (c + 2.0) * U * d.eps.abs();
-        V { d, ev, ed, smooth: self.smooth }
+        let ed =
+            f1.abs() * self.ed + (f2 * self.eps()).abs() * self.ev + (c + 2.0) * U * d.eps.abs();
+        let smooth = self.smooth && (n > 0 || V::clear_of_zero(x, self.ev));
+        V { d, ev, ed, smooth }
     }
     fn pow(self, b: V) -> V {
         let n = b.re();
@@ -122,33 +160,33 @@ impl V {
     }
     fn sin(self) -> V {
         let x = self.re();
-        self.unary(self.d.sin(), x.cos(), -x.sin())
+        self.unary(self.d.sin(), x.cos(), -x.sin(), None)
     }
     fn cos(self) -> V {
         let x = self.re();
-        self.unary(self.d.cos(), -x.sin(), -x.cos())
+        self.unary(self.d.cos(), -x.sin(), -x.cos(), None)
     }
     fn tan(self) -> V {
         let x = self.re();
         let s2 = 1.0 / (x.cos() * x.cos());
-        self.unary(self.d.tan(), s2, 2.0 * x.tan() * s2)
+        self.unary(self.d.tan(), s2, 2.0 * x.tan() * s2, Some(x.cos()))
     }
     fn exp(self) -> V {
         let e = self.re().exp();
-        self.unary(self.d.exp(), e, e)
+        self.unary(self.d.exp(), e, e, None)
     }
     fn ln(self) -> V {
         let x = self.re();
-        self.unary(self.d.ln(), 1.0 / x, -1.0 / (x * x))
+        self.unary(self.d.ln(), 1.0 / x, -1.0 / (x * x), Some(x))
     }
     fn sqrt(self) -> V {
         let x = self.re();
         let s = x.sqrt();
-        self.unary(self.d.sqrt(), 0.5 / s, -0.25 / (s * x))
+        self.unary(self.d.sqrt(), 0.5 / s, -0.25 / (s * x), Some(x))
     }
     fn tanh(self) -> V {
         let t = self.re().tanh();
-        self.unary(self.d.tanh(), 1.0 - t * t, -2.0 * t * (1.0 - t * t))
+        self.unary(self.d.tanh(), 1.0 - t * t, -2.0 * t * (1.0 - t * t), None)
     }
     /// Whether `x` is farther from 0 than its error bound allows to tell.
     fn clear_of_zero(x: f64, err: f64) -> bool {
@@ -166,7 +204,11 @@ impl V {
     fn min_max(self, b: V, max: bool) -> V {
         let gap = self.re() - b.re();
         let smooth = self.smooth && b.smooth && V::clear_of_zero(gap, self.ev + b.ev);
-        let pick_a = if max { self.re() > b.re() } else { self.re() < b.re() };
+        let pick_a = if max {
+            self.re() > b.re()
+        } else {
+            self.re() < b.re()
+        };
         let r = if pick_a { self } else { b };
         V { smooth, ..r }
     }
@@ -180,7 +222,11 @@ impl V {
             + (dy.abs() / r2 + 2.0 * (vx * n).abs() / (r2 * r2)) * x.ev
             + (dx.abs() / r2 + 2.0 * (vy * n).abs() / (r2 * r2)) * self.ev
             + 4.0 * U * ((vx * dy).abs() + (vy * dx).abs()) / r2;
-        V { d, ev, ed, smooth: self.smooth && x.smooth }
+        // Its branch cut is the negative x axis, where `±0` picks `±π`.
+        let on_cut = vx < 0.0 && !V::clear_of_zero(vy, self.ev);
+        let smooth =
+            self.smooth && x.smooth && !on_cut && V::clear_of_zero(r2.sqrt(), self.ev + x.ev);
+        V { d, ev, ed, smooth }
     }
     fn builtin(f: Builtin, a: &[V]) -> V {
         match f {
@@ -336,9 +382,11 @@ fn usable(v: &V) -> bool {
 }
 
 fn check(text: &str, pts: &[(f64, f64)]) -> Result<usize, TestCaseError> {
-    let ast = parse_expr(text).map_err(|e| TestCaseError::fail(format!("`{text}` does not parse: {e}")))?;
+    let ast = parse_expr(text)
+        .map_err(|e| TestCaseError::fail(format!("`{text}` does not parse: {e}")))?;
     let mut g = Graph::new();
-    let e = lower_str(&mut g, text).map_err(|er| TestCaseError::fail(format!("`{text}` does not lower: {er}")))?;
+    let e = lower_str(&mut g, text)
+        .map_err(|er| TestCaseError::fail(format!("`{text}` does not lower: {er}")))?;
     let s = g.simplify(e);
     let mut derivs = Vec::new();
     for var in ["x", "y"] {
@@ -353,11 +401,18 @@ fn check(text: &str, pts: &[(f64, f64)]) -> Result<usize, TestCaseError> {
     // (c): the printed forms re-parse and lower in a fresh graph.
     let mut g2 = Graph::new();
     let mut reparse = |t: &str| {
-        lower_str(&mut g2, t).map_err(|er| TestCaseError::fail(format!("`{text}`: printed form `{t}` does not parse back: {er}")))
+        lower_str(&mut g2, t).map_err(|er| {
+            TestCaseError::fail(format!(
+                "`{text}`: printed form `{t}` does not parse back: {er}"
+            ))
+        })
     };
     let r_s = reparse(&printed_s)?;
     let r_e = reparse(&printed_e)?;
-    let r_ds: Vec<Id> = printed_ds.iter().map(|t| reparse(t)).collect::<Result<_, _>>()?;
+    let r_ds: Vec<Id> = printed_ds
+        .iter()
+        .map(|t| reparse(t))
+        .collect::<Result<_, _>>()?;
 
     let mut used = 0;
     for &(x, y) in pts {
@@ -371,16 +426,42 @@ fn check(text: &str, pts: &[(f64, f64)]) -> Result<usize, TestCaseError> {
             let ctx = || format!("formula `{text}` at x = {x:e}, y = {y:e}");
             // (b) the lowered graph and its simplified form have the formula's value.
             let (ve, be) = engine_value(&g, e, at);
-            prop_assert!(close(ve, truth.re(), be + truth.ev), "{}: lowered value {ve:e} vs parsed value {:e} (bound {:e})\n  lowered: {printed_e}", ctx(), truth.re(), K * (be + truth.ev));
+            prop_assert!(
+                close(ve, truth.re(), be + truth.ev),
+                "{}: lowered value {ve:e} vs parsed value {:e} (bound {:e})\n  lowered: {printed_e}",
+                ctx(),
+                truth.re(),
+                K * (be + truth.ev)
+            );
             let (vs, bs) = engine_value(&g, s, at);
-            prop_assert!(close(vs, ve, bs + be), "{}: simplified value {vs:e} vs {ve:e} (bound {:e})\n  lowered:    {printed_e}\n  simplified: {printed_s}", ctx(), K * (bs + be));
+            prop_assert!(
+                close(vs, ve, bs + be),
+                "{}: simplified value {vs:e} vs {ve:e} (bound {:e})\n  lowered:    {printed_e}\n  simplified: {printed_s}",
+                ctx(),
+                K * (bs + be)
+            );
             // (a) the symbolic derivative against dual numbers, before and after simplify.
             let (d, ds) = derivs[k];
             let var = if by_x { "x" } else { "y" };
             let (vd, bd) = engine_value(&g, d, at);
-            prop_assert!(close(vd, truth.eps(), bd + truth.ed), "{}: d/d{var} by diff = {vd:e}, by dual numbers = {:e} (bound {:e})\n  diff: {}", ctx(), truth.eps(), K * (bd + truth.ed), g.print(d));
+            prop_assert!(
+                close(vd, truth.eps(), bd + truth.ed),
+                "{}: d/d{var} by diff = {vd:e}, by dual numbers = {:e} (bound {:e})\n  diff: {}",
+                ctx(),
+                truth.eps(),
+                K * (bd + truth.ed),
+                g.print(d)
+            );
             let (vds, bds) = engine_value(&g, ds, at);
-            prop_assert!(close(vds, truth.eps(), bds + truth.ed), "{}: d/d{var} by diff+simplify = {vds:e}, by dual numbers = {:e} (bound {:e})\n  diff:       {}\n  simplified: {}", ctx(), truth.eps(), K * (bds + truth.ed), g.print(d), printed_ds[k]);
+            prop_assert!(
+                close(vds, truth.eps(), bds + truth.ed),
+                "{}: d/d{var} by diff+simplify = {vds:e}, by dual numbers = {:e} (bound {:e})\n  diff:       {}\n  simplified: {}",
+                ctx(),
+                truth.eps(),
+                K * (bds + truth.ed),
+                g.print(d),
+                printed_ds[k]
+            );
             // (c) printing and re-parsing keeps the value.
             for (what, orig, (vo, bo), re) in [
                 ("simplified formula", &printed_s, (vs, bs), r_s),
@@ -388,15 +469,34 @@ fn check(text: &str, pts: &[(f64, f64)]) -> Result<usize, TestCaseError> {
                 ("simplified derivative", &printed_ds[k], (vds, bds), r_ds[k]),
             ] {
                 let (vr, br) = engine_value(&g2, re, at);
-                prop_assert!(close(vr, vo, br + bo), "{}: {what} `{orig}` is {vo:e}, printed and parsed back it is {vr:e} (bound {:e})", ctx(), K * (br + bo));
+                prop_assert!(
+                    close(vr, vo, br + bo),
+                    "{}: {what} `{orig}` is {vo:e}, printed and parsed back it is {vr:e} (bound {:e})",
+                    ctx(),
+                    K * (br + bo)
+                );
             }
         }
     }
     Ok(used)
 }
 
+/// `cases` proptest cases (or `AFTC_FUZZ_CASES` of them, for a longer local run), no
+/// failure persistence (the failing input is printed).
+fn config(cases: u32) -> ProptestConfig {
+    let cases = std::env::var("AFTC_FUZZ_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(cases);
+    ProptestConfig {
+        cases,
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 600, ..ProptestConfig::default() })]
+    #![proptest_config(config(600))]
 
     #[test]
     fn derivatives_simplification_and_printing(text in formula(), pts in points()) {
@@ -409,7 +509,10 @@ proptest! {
 fn most_points_are_checked() {
     use proptest::strategy::ValueTree;
     use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
-    let mut runner = TestRunner::new_with_rng(Config::default(), TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]));
+    let mut runner = TestRunner::new_with_rng(
+        Config::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &[7; 32]),
+    );
     let (mut used, mut total) = (0, 0);
     for _ in 0..200 {
         let text = formula().new_tree(&mut runner).unwrap().current();
@@ -418,21 +521,38 @@ fn most_points_are_checked() {
         total += 2 * pts.len();
     }
     eprintln!("{used} of {total} (point, variable) pairs checked");
-    assert!(used * 2 > total, "only {used} of {total} points were usable");
+    assert!(
+        used * 2 > total,
+        "only {used} of {total} points were usable"
+    );
 }
 
 /// Known formulas, so that a broken harness cannot pass everything by accident.
 #[test]
 fn the_harness_catches_a_wrong_derivative() {
     let ast = parse_expr("x^3*sin(y)").unwrap();
-    let v = eval_ast(&ast, At { x: 2.0, y: 0.5, by_x: true });
+    let v = eval_ast(
+        &ast,
+        At {
+            x: 2.0,
+            y: 0.5,
+            by_x: true,
+        },
+    );
     assert!((v.eps() - 12.0 * 0.5f64.sin()).abs() < 1e-14);
     let mut g = Graph::new();
     let e = lower_str(&mut g, "x^3*sin(y)").unwrap();
     let wrong = lower_str(&mut g, "3*x^2*sin(y) + 1e-9").unwrap();
-    let at = At { x: 2.0, y: 0.5, by_x: true };
+    let at = At {
+        x: 2.0,
+        y: 0.5,
+        by_x: true,
+    };
     let (vw, bw) = engine_value(&g, wrong, at);
-    assert!(!close(vw, v.eps(), bw + v.ed), "a derivative off by 1e-9 passes");
+    assert!(
+        !close(vw, v.eps(), bw + v.ed),
+        "a derivative off by 1e-9 passes"
+    );
     let sym = g.sym("x");
     let d = diff(&mut g, e, sym, &|_| None);
     let (vd, bd) = engine_value(&g, d, at);

@@ -46,7 +46,10 @@ fn every_spec_file_generates_the_same_module() {
     for dir in &dirs {
         for path in spec_files(dir) {
             let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
-            assert!(!seen.contains(&stem), "two spec files are named {stem}.toml: their snapshots would collide");
+            assert!(
+                !seen.contains(&stem),
+                "two spec files are named {stem}.toml: their snapshots would collide"
+            );
             let spec = Spec::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
             let code = generate_pretty(&spec).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             insta::assert_snapshot!(format!("module_{stem}"), code);
@@ -54,6 +57,9 @@ fn every_spec_file_generates_the_same_module() {
         }
     }
     for must in ["li2023", "pendulum"] {
-        assert!(seen.iter().any(|s| s == must), "no spec file {must}.toml found in {dirs:?}");
+        assert!(
+            seen.iter().any(|s| s == must),
+            "no spec file {must}.toml found in {dirs:?}"
+        );
     }
 }
