@@ -212,7 +212,18 @@ pub fn partial(g: &mut Graph, f: FnId, k: usize) -> FnId {
     let arg = func.args[k];
     let body = diff(g, func.body, arg, &|_| None);
     let body = g.simplify(body);
-    let name = format!("{}_d{}", func.name, g.name(arg));
+    let base = format!("{}_d{}", func.name, g.name(arg));
+    let taken = |n: &str| g.functions().any(|(_, f)| f.name == n);
+    let name = (1..)
+        .map(|k| {
+            if k == 1 {
+                base.clone()
+            } else {
+                format!("{base}_{k}")
+            }
+        })
+        .find(|n| !taken(n))
+        .unwrap_or(base);
     let source = format!("d({}({}), {})", func.name, arg_list(g, &func), g.name(arg));
     let p = g.add_function(Function {
         name,

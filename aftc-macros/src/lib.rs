@@ -42,8 +42,15 @@ fn load(lit: &LitStr) -> Result<(aftc_core::spec::Spec, PathBuf), syn::Error> {
 
 fn expand_controller(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> {
     let (spec, path) = load(lit)?;
-    let module = aftc_core::codegen::generate(&spec)
-        .map_err(|e| syn::Error::new(lit.span(), e.to_string()))?;
+    let module = aftc_core::codegen::generate(&spec).map_err(|e| {
+        let msg = match &e {
+            aftc_core::codegen::CodegenError::Program(p) => {
+                format!("error in spec {}", spec.error_at(&p.output, p.to_string()))
+            }
+            other => other.to_string(),
+        };
+        syn::Error::new(lit.span(), msg)
+    })?;
     let abs = LitStr::new(&path.display().to_string(), Span::call_site());
     Ok(quote::quote! {
         const _: &[u8] = include_bytes!(#abs);

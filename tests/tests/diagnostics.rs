@@ -64,7 +64,7 @@ fn the_loader_locates_each_error() {
             "signal_cycle.toml",
             72,
             1,
-            "alpha",
+            "controller.signals.alpha",
             "signals depend on each other in a cycle: alpha → z → alpha",
             "alpha",
         ),

@@ -35,9 +35,22 @@ fn wrap(c: &Code, min: Prec) -> String {
     }
 }
 
-/// A float literal that reads back as the same `f64`.
+/// Constants of `core::f64::consts` that generated code names instead of printing digits.
+const NAMED: [(f64, &str); 6] = [
+    (core::f64::consts::PI, "PI"),
+    (core::f64::consts::TAU, "TAU"),
+    (core::f64::consts::FRAC_PI_2, "FRAC_PI_2"),
+    (core::f64::consts::FRAC_PI_3, "FRAC_PI_3"),
+    (core::f64::consts::FRAC_PI_4, "FRAC_PI_4"),
+    (core::f64::consts::FRAC_PI_6, "FRAC_PI_6"),
+];
+
+/// A float literal that reads back as the same `f64` (π and its common fractions by name).
 #[must_use]
 pub fn literal(v: f64) -> String {
+    if let Some((_, n)) = NAMED.iter().find(|(c, _)| *c == v) {
+        return format!("core::f64::consts::{n}");
+    }
     let s = format_num(v);
     if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
         s
@@ -46,24 +59,21 @@ pub fn literal(v: f64) -> String {
     }
 }
 
-/// Rust keywords and the names generated code uses itself; spec names equal to one of
-/// these get a trailing `_`.
-const RESERVED: &[&str] = &[
-    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
-    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
-    "self", "Self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
-    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
-    "override", "priv", "typeof", "unsized", "virtual", "yield", "try", "gen", "p", "i", "o", "rt",
-    "f64", "Model", "Params",
+/// Rust keywords (strict and reserved) that spec names may use: generated code writes
+/// them as raw identifiers (`r#type`). The loader rejects the four that cannot be raw.
+const KEYWORDS: &[&str] = &[
+    "as", "break", "const", "continue", "else", "enum", "extern", "false", "fn", "for", "if",
+    "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return", "static",
+    "struct", "trait", "true", "type", "unsafe", "use", "where", "while", "async", "await", "dyn",
+    "abstract", "become", "box", "do", "final", "macro", "override", "priv", "typeof", "unsized",
+    "virtual", "yield", "try", "gen",
 ];
 
 /// The Rust identifier for a spec name.
 #[must_use]
 pub fn ident(name: &str) -> String {
-    let temp_like =
-        name.len() > 1 && name.starts_with('c') && name[1..].bytes().all(|b| b.is_ascii_digit());
-    if RESERVED.contains(&name) || temp_like {
-        format!("{name}_")
+    if KEYWORDS.contains(&name) {
+        format!("r#{name}")
     } else {
         name.to_string()
     }
@@ -94,7 +104,7 @@ pub fn body(s: &Schedule, leaves: &Leaves<'_>) -> (Vec<String>, Vec<String>) {
         let bind = named.clone().or_else(|| {
             (!trivial && step.uses > 1).then(|| {
                 temps += 1;
-                format!("c{temps}")
+                format!("_c{temps}")
             })
         });
         match bind {

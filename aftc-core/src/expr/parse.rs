@@ -84,6 +84,13 @@ impl<'a> Lexer<'a> {
                 ));
             }
         }
+        if lx.toks.len() > MAX_TOKENS {
+            let at = lx.toks[MAX_TOKENS].1.clone();
+            return Err(err(
+                format!("formula longer than {MAX_TOKENS} tokens: split it into signals"),
+                at,
+            ));
+        }
         lx.toks.push((Tok::End, src.len()..src.len()));
         Ok(lx.toks)
     }
@@ -123,6 +130,10 @@ fn err(message: String, span: Span) -> ParseError {
 
 /// Deepest nesting of parentheses and unary minus the parser accepts.
 const MAX_DEPTH: usize = 200;
+
+/// Most tokens one formula may have: long chains of operators nest as deeply as they are
+/// long, and every later pass (lowering, differentiation) recurses over that depth.
+const MAX_TOKENS: usize = 2000;
 
 struct Parser {
     toks: Vec<(Tok, Span)>,
@@ -455,6 +466,18 @@ mod tests {
         let i = parse_interval("(-sl, sh]").unwrap();
         assert!(i.lo_open && !i.hi_open);
         assert!(parse_interval("(a, b").is_err());
+    }
+
+    #[test]
+    fn long_chains_are_an_error_not_a_stack_overflow() {
+        let text = vec!["t"; 3000].join("+");
+        assert!(
+            parse_expr(&text)
+                .unwrap_err()
+                .message
+                .contains("longer than")
+        );
+        assert!(parse_expr(&vec!["t"; 900].join("+")).is_ok());
     }
 
     #[test]

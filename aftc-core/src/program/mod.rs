@@ -293,7 +293,6 @@ fn defs_of<'a>(defs: impl Iterator<Item = &'a Def>) -> HashMap<Sym, Id> {
 fn named(g: &mut Graph, d: &Def, role: Role) -> Output {
     Output {
         expr: g.var_sym(d.sym),
-        formula: d.name.clone(),
         ..out(d, role)
     }
 }

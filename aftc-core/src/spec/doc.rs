@@ -175,7 +175,10 @@ impl<'a> Field<'a> {
         let raw = self.src.text.get(self.range())?;
         for quote in ["\"\"\"", "'''", "\"", "'"] {
             if let Some(inner) = raw.strip_prefix(quote).and_then(|r| r.strip_suffix(quote)) {
-                let skip = usize::from(quote.len() == 3 && inner.starts_with('\n'));
+                let newline = ["\r\n", "\n"]
+                    .into_iter()
+                    .find(|n| quote.len() == 3 && inner.starts_with(n));
+                let skip = newline.map_or(0, str::len);
                 if &inner[skip..] == s {
                     return Some(self.span.0 + quote.len() + skip);
                 }

@@ -78,7 +78,7 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
         g: Graph::new(),
         ns: Namespace::default(),
     };
-    let t = cx.declare("t", Kind::Time, 0..0)?;
+    let t = cx.declare("t", Kind::Time, 0..0, "t")?;
     let (name, title) = meta(&top.req("meta")?)?;
     let (followers, leaders) = formation(&top.req("formation")?)?;
     let n = followers.len();
@@ -106,7 +106,7 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
         ctrl_items.extend(fuzzy::expand(&fz)?);
     }
     for it in plant_items.iter().chain(ctrl_items.iter()) {
-        cx.declare(&it.name, it.kind, it.key_span.clone())?;
+        cx.declare(&it.name, it.kind, it.key_span.clone(), &it.path)?;
     }
     let measured = cx.measures(&ctrl.req("measures")?)?;
     check_exports(&cx, &plant_f, &exports)?;
@@ -166,6 +166,47 @@ fn meta(f: &Field<'_>) -> Result<(String, String), SpecError> {
         s.str()?;
     }
     Ok((name, title))
+}
+
+/// Rust keywords that cannot be raw identifiers, and the names of the generated block
+/// functions' arguments (`p`, `i`).
+const RESERVED: &[&str] = &["self", "Self", "super", "crate", "p", "i"];
+
+/// Why `name` cannot name a parameter, signal, state or output, if it cannot.
+fn reserved(name: &str) -> Option<&'static str> {
+    match name {
+        "pi" | "inf" => Some("it is a constant of the expression language"),
+        _ if RESERVED.contains(&name) => Some(
+            "it is reserved in generated Rust code (`self`, `Self`, `super`, `crate`, `p`, `i`)",
+        ),
+        _ if !is_ident(name) => Some("use letters, digits and `_`, starting with a letter"),
+        _ => None,
+    }
+}
+
+/// Names of the functions every generated module defines.
+const BLOCK_FUNCTIONS: &[&str] = &[
+    "reference",
+    "faults",
+    "measure",
+    "controller",
+    "controller_init",
+    "plant",
+    "plant_init",
+];
+
+/// Why `name` cannot name a user function, if it cannot.
+fn function_name_problem(ns: &Namespace, name: &str) -> Option<&'static str> {
+    if name == "d" || crate::expr::Builtin::from_name(name).is_some() {
+        return Some("it is a function of the expression language");
+    }
+    if BLOCK_FUNCTIONS.contains(&name) {
+        return Some("generated code defines a function of that name for a block");
+    }
+    if ns.names.contains_key(name) || ns.functions.contains_key(name) {
+        return Some("it is already defined");
+    }
+    reserved(name)
 }
 
 /// Whether `s` is an identifier of the expression language (and of Rust).
@@ -293,7 +334,22 @@ impl Cx<'_> {
         name: &str,
         kind: Kind,
         span: core::ops::Range<usize>,
+        field: &str,
     ) -> Result<crate::expr::Sym, SpecError> {
+        if let Some(why) = reserved(name) {
+            return Err(self.src.error(
+                span,
+                field,
+                format!("`{name}` cannot be a name here: {why}"),
+            ));
+        }
+        if self.ns.functions.contains_key(name) {
+            return Err(self.src.error(
+                span,
+                field,
+                format!("`{name}` is already the name of a function"),
+            ));
+        }
         if let Some(prev) = self.ns.names.get(name) {
             let (line, _) = self.src.line_col(prev.span.start);
             let at = if prev.kind == Kind::Time {
@@ -301,15 +357,12 @@ impl Cx<'_> {
             } else {
                 format!("line {line}")
             };
-            return Err(self.src.error(
-                span,
-                name,
-                format!(
-                    "`{name}` is defined twice: as {} ({at}) and as {}",
-                    prev.kind.describe(),
-                    kind.describe()
-                ),
-            ));
+            let msg = format!(
+                "`{name}` is defined twice: as {} ({at}) and as {}",
+                prev.kind.describe(),
+                kind.describe()
+            );
+            return Err(self.src.error(span, field, msg));
         }
         let sym = self.g.sym(name);
         self.ns.names.insert(
@@ -385,11 +438,12 @@ impl Cx<'_> {
         let Some(f) = f else { return Ok(()) };
         for e in f.entries()? {
             let ff = Fields::new(&e.field, &["args", "body", "eq", "doc"])?;
-            if self.ns.names.contains_key(e.key)
-                || self.ns.functions.contains_key(e.key)
-                || !is_ident(e.key)
-            {
-                return Err(self.src.error(e.key_span.clone(), e.field.path(), format!("`{}` cannot name a function: it is not an identifier or is already defined", e.key)));
+            if let Some(why) = function_name_problem(&self.ns, e.key) {
+                return Err(self.src.error(
+                    e.key_span.clone(),
+                    e.field.path(),
+                    format!("`{}` cannot name a function: {why}", e.key),
+                ));
             }
             let mut args = Vec::new();
             let mut locals = Vec::new();
@@ -462,7 +516,7 @@ impl Cx<'_> {
                     "the reference robot does not export `{remote}`: add it to `[reference]`"
                 )));
             }
-            let sym = self.declare(e.key, Kind::LeaderInput, e.key_span.clone())?;
+            let sym = self.declare(e.key, Kind::LeaderInput, e.key_span.clone(), e.field.path())?;
             inputs.push((sym, remote.clone()));
             if !exports.contains(&remote) {
                 exports.push(remote);
@@ -567,7 +621,12 @@ impl Cx<'_> {
             sym,
             expr,
             eq: it.eq.clone(),
-            formula: it.body.text.clone(),
+            // A template (fuzzy law) reads better with its names bound: print the result.
+            formula: if it.locals.is_empty() {
+                it.body.text.clone()
+            } else {
+                self.g.print(expr)
+            },
             span: it.key_span.clone(),
             domain,
             bound,

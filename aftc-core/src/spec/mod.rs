@@ -450,6 +450,29 @@ impl Spec {
         Spec::parse(&text, &file)
     }
 
+    /// An error located at the definition of the signal, state or output `name` (at the
+    /// top of the file if there is none).
+    #[must_use]
+    pub fn error_at(&self, name: &str, message: impl Into<String>) -> SpecError {
+        let parts = [(&self.plant, "plant"), (&self.controller, "controller")];
+        let found = parts.iter().find_map(|(p, part)| {
+            let defs = [("signals", &p.signals), ("outputs", &p.outputs)];
+            let sig = defs.iter().find_map(|(k, v)| {
+                v.iter()
+                    .find(|d| d.name == name)
+                    .map(|d| (d.span.clone(), format!("{part}.{k}.{name}")))
+            });
+            sig.or_else(|| {
+                p.states
+                    .iter()
+                    .find(|s| s.def.name == name)
+                    .map(|s| (s.def.span.clone(), format!("{part}.states.{name}")))
+            })
+        });
+        let (span, field) = found.unwrap_or((0..0, name.to_string()));
+        self.source.error(span, &field, message)
+    }
+
     /// The index of the parameter `name`.
     #[must_use]
     pub fn param_index(&self, name: &str) -> Option<usize> {

@@ -12,6 +12,16 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use std::path::Path;
 use std::path::PathBuf;
 
+/// `println!` that ends quietly when stdout is closed (e.g. piped into `head`).
+macro_rules! say {
+    ($($t:tt)*) => {{
+        use std::io::Write;
+        if writeln!(std::io::stdout().lock(), $($t)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "aftc",
@@ -151,18 +161,22 @@ fn write_study(
             || format!("completed {} s", r.t_end),
             |s| format!("STOPPED at {s}"),
         );
-        println!(
+        say!(
             "{} [{}] on {:?}: {end} ({:.2} s wall, {} steps)",
-            r.spec, r.variant.label, r.engine, r.wall_seconds, r.steps.0
+            r.spec,
+            r.variant.label,
+            r.engine,
+            r.wall_seconds,
+            r.steps.0
         );
         for line in constraint_lines(r) {
-            println!("{line}");
+            say!("{line}");
         }
-        println!("  wrote {}", sub.display());
+        say!("  wrote {}", sub.display());
     }
     let files = render_figures(spec, study, outcomes, figs).map_err(|e| miette::miette!("{e}"))?;
     if !files.is_empty() {
-        println!(
+        say!(
             "  figures: {}",
             files
                 .iter()
@@ -215,7 +229,7 @@ fn derive_cmd(spec: Option<&std::path::Path>, function: Option<&str>) -> miette:
         Some(f) => aftc_core::codegen::function_source(&spec, f),
         None => aftc_core::codegen::generate_pretty(&spec),
     };
-    print!("{}", code.map_err(|e| miette::miette!("{e}"))?);
+    say!("{}", code.map_err(|e| miette::miette!("{e}"))?.trim_end());
     Ok(())
 }
 

@@ -32,7 +32,12 @@ impl Cx<'_> {
                         .and_then(|w| self.bound(&w, FAULT_KINDS, &[], CONTEXT))
                 })
                 .transpose()?;
-            let sym = self.declare(e.key, Kind::FaultChannel, e.key_span.clone())?;
+            let sym = self.declare(
+                e.key,
+                Kind::FaultChannel,
+                e.key_span.clone(),
+                e.field.path(),
+            )?;
             channels.push(Channel {
                 name: e.key.to_string(),
                 sym,

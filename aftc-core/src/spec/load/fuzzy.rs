@@ -36,19 +36,15 @@ fn synthetic_item(
     text: String,
     eq: &Option<String>,
 ) -> Result<Item, SpecError> {
-    let (body, ast) = parse_formula(field.src, synthetic(field, text))?;
-    Ok(Item {
+    let parsed = parse_formula(field.src, synthetic(field, text))?;
+    Ok(Item::new(
         name,
-        kind: Kind::CtrlSignal,
-        key_span: field.range(),
-        eq: eq.clone(),
-        body,
-        ast,
-        init: None,
-        domain: None,
-        bound: None,
-        locals: Vec::new(),
-    })
+        field.path().to_string(),
+        Kind::CtrlSignal,
+        field.range(),
+        eq.clone(),
+        parsed,
+    ))
 }
 
 /// Expands `[controller.fuzzy]` into signals and states.
@@ -152,17 +148,19 @@ fn approximator(f: &Field<'_>, key: &str, basis: &str, k: usize) -> Result<Vec<I
         let w = format!("{weights}_{i}");
         let phi = format!("{basis}_{i}");
         terms.push(format!("{w}*{phi}"));
+        let item = Item::new(
+            w.clone(),
+            f.path().to_string(),
+            Kind::CtrlState,
+            f.range(),
+            eq.clone(),
+            rate.clone(),
+        );
+        let locals = vec![("phi".into(), phi), ("w".into(), w)];
         items.push(Item {
-            name: w.clone(),
-            kind: Kind::CtrlState,
-            key_span: f.range(),
-            eq: eq.clone(),
-            body: rate.0.clone(),
-            ast: rate.1.clone(),
             init: Some(init.clone()),
-            domain: None,
-            bound: None,
-            locals: vec![("phi".into(), phi), ("w".into(), w)],
+            locals,
+            ..item
         });
     }
     items.push(synthetic_item(f, key.to_string(), terms.join(" + "), &eq)?);

@@ -15,6 +15,8 @@ use std::collections::HashMap;
 pub struct Item {
     /// Its name.
     pub name: String,
+    /// The dotted path of its definition (e.g. `controller.signals.s_l`).
+    pub path: String,
     /// What it is.
     pub kind: Kind,
     /// The key's byte range.
@@ -33,6 +35,32 @@ pub struct Item {
     pub bound: Option<Formula>,
     /// Template names bound to other names (fuzzy laws: `phi` → `phi_3`).
     pub locals: Vec<(String, String)>,
+}
+
+impl Item {
+    /// An item with a body and nothing else (no `init`, domain, bound or template names).
+    pub fn new(
+        name: String,
+        path: String,
+        kind: Kind,
+        key_span: Range<usize>,
+        eq: Option<String>,
+        (body, ast): (Formula, Ast),
+    ) -> Item {
+        Item {
+            name,
+            path,
+            kind,
+            key_span,
+            eq,
+            body,
+            ast,
+            init: None,
+            domain: None,
+            bound: None,
+            locals: Vec::new(),
+        }
+    }
 }
 
 /// Parses one formula, locating syntax errors in the file.
@@ -73,18 +101,18 @@ pub fn signal(
     } else {
         (f.formula()?, None, None, None)
     };
-    let (body, ast) = parse_formula(src, body)?;
-    Ok(Item {
-        name: key.to_string(),
+    let item = Item::new(
+        key.to_string(),
+        f.path().to_string(),
         kind,
         key_span,
         eq,
-        body,
-        ast,
-        init: None,
+        parse_formula(src, body)?,
+    );
+    Ok(Item {
         domain,
         bound,
-        locals: Vec::new(),
+        ..item
     })
 }
 
@@ -100,17 +128,19 @@ pub fn state(
     let (body, ast) = parse_formula(src, t.req("rate")?.formula()?)?;
     let init = Some(parse_formula(src, t.req("init")?.formula()?)?);
     let fm = |k: &str| t.get(k).map(|x| x.formula()).transpose();
-    Ok(Item {
-        name: key.to_string(),
+    let item = Item::new(
+        key.to_string(),
+        f.path().to_string(),
         kind,
         key_span,
-        eq: opt_str(t.get("eq"))?,
-        body,
-        ast,
+        opt_str(t.get("eq"))?,
+        (body, ast),
+    );
+    Ok(Item {
         init,
         domain: fm("domain")?,
         bound: fm("bound")?,
-        locals: Vec::new(),
+        ..item
     })
 }
 
@@ -173,7 +203,7 @@ pub fn dependency_order(src: &Source, items: &[Item]) -> Result<Vec<usize>, Spec
             let first = &items[cycle[0]];
             src.error(
                 first.key_span.clone(),
-                &first.name,
+                &first.path,
                 format!(
                     "signals depend on each other in a cycle: {}",
                     names.join(" → ")

@@ -57,8 +57,13 @@ impl Cx<'_> {
                 values.push(self.formula(&form, kinds, &[], context)?);
             }
             let kind = if plant { Kind::PlantParam } else { Kind::Param };
-            let sym = self.declare(e.key, kind, e.key_span.clone())?;
-            let formula = vf.src.text.get(vf.range()).unwrap_or_default().to_string();
+            let sym = self.declare(e.key, kind, e.key_span.clone(), e.field.path())?;
+            let formula = vf
+                .src
+                .text
+                .get(vf.range())
+                .unwrap_or_default()
+                .replace(['"', '\''], "");
             out.push(Param {
                 name: e.key.to_string(),
                 sym,
