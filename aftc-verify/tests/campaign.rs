@@ -1,0 +1,82 @@
+//! Campaigns are deterministic: shards merge into the report one machine gives, a report
+//! survives its JSON round trip exactly, and a run replayed from its seed alone gives the
+//! same result to the last bit.
+
+use aftc_core::spec::Spec;
+use aftc_verify::campaign::{self, CampaignSettings, Report};
+
+fn settings() -> CampaignSettings {
+    CampaignSettings {
+        runs: 6,
+        seed: 99,
+        t_end: 12.0,
+        rho_min: 0.3,
+        zeta_max: 5.0,
+        dwell: 2.0,
+        pose_jitter: 0.5,
+        initial_margin: 0.1,
+    }
+}
+
+#[test]
+fn shards_merge_into_the_whole_campaign_and_runs_replay_bit_for_bit() {
+    let spec = Spec::default_spec().unwrap();
+    let s = settings();
+    let whole = campaign::run(&spec, &s, (1, 1), &|| {}).unwrap();
+    assert_eq!(whole.runs.len(), 6);
+    let shards: Vec<Report> = (1..=3)
+        .map(|k| campaign::run(&spec, &s, (k, 3), &|| {}).unwrap())
+        .collect();
+    assert_eq!(
+        shards[1].runs.iter().map(|r| r.index).collect::<Vec<_>>(),
+        vec![1, 4]
+    );
+    let merged = campaign::merge(shards.clone()).unwrap();
+    assert_eq!(merged, whole);
+    let text = serde_json::to_string(&whole).unwrap();
+    assert_eq!(serde_json::from_str::<Report>(&text).unwrap(), whole);
+    assert!(
+        campaign::merge(shards[..2].to_vec()).is_err(),
+        "a missing shard must be refused"
+    );
+
+    let chosen = &whole.runs[4];
+    let d = campaign::draw_seed(&spec, &s, chosen.seed).unwrap();
+    let replayed = campaign::summarise(
+        chosen.index,
+        chosen.seed,
+        &campaign::run_draw(&spec, &s, &d).unwrap(),
+    );
+    assert_eq!(&replayed, chosen);
+    assert_eq!(
+        replayed.worst_relative_margin.to_bits(),
+        chosen.worst_relative_margin.to_bits()
+    );
+}
+
+#[test]
+fn drawn_schedules_respect_their_settings() {
+    let spec = Spec::default_spec().unwrap();
+    let s = settings();
+    for i in 0..20 {
+        let d = campaign::draw_seed(&spec, &s, campaign::run_seed(s.seed, i)).unwrap();
+        for w in d.windows.iter().flatten() {
+            assert!(
+                w.to - w.from >= s.dwell - 1e-9 || w.to == s.t_end,
+                "dwell {} < {}",
+                w.to - w.from,
+                s.dwell
+            );
+            assert!(
+                (w.from * 1000.0).fract() == 0.0,
+                "switch off the 1-ms grid: {}",
+                w.from
+            );
+            let [rho_v, zeta_v, rho_w, zeta_w] = w.values[..] else {
+                panic!("four channels")
+            };
+            assert!((s.rho_min..=1.0).contains(&rho_v) && (s.rho_min..=1.0).contains(&rho_w));
+            assert!(zeta_v.abs() <= s.zeta_max && zeta_w.abs() <= s.zeta_max);
+        }
+    }
+}
