@@ -415,7 +415,18 @@ fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
             o.extend(exported.into_iter().map(|d| named(g, d, Role::Export)));
             o.extend(plant.signals.iter().map(|d| named(g, d, Role::Signal)));
             o.extend(bound_outputs(&plant.signals));
-            ([t, leader, pstates, outs, chans].concat(), o, plant_defs())
+            // Measured signals come in from the measure block instead of being recomputed.
+            let measured: Vec<Sym> = spec
+                .measures
+                .iter()
+                .copied()
+                .filter(|m| !pstates.contains(m))
+                .collect();
+            (
+                [t, leader, pstates, outs, chans, measured].concat(),
+                o,
+                plant_defs(),
+            )
         }
         Block::PlantInit => (
             Vec::new(),

@@ -18,7 +18,8 @@ pub enum Block {
     Controller,
     /// The controller's initial state: `[t, measurements]` → controller states.
     ControllerInit,
-    /// The plant: `[t, leader exports, plant states, controller outputs, fault channels]` →
+    /// The plant: `[t, leader exports, plant states, controller outputs, fault channels,
+    /// measured signals]` →
     /// `[plant state rates, exported signals, plant signals]`.
     Plant,
     /// The plant's initial state: `[]` → plant states.

@@ -295,6 +295,8 @@ impl Loop<'_> {
         s.input.extend_from_slice(px);
         s.input.extend_from_slice(&s.ctrl[r][..l.n_outputs]);
         s.input.extend_from_slice(&s.chan[r]);
+        s.input
+            .extend(l.measured_signals.iter().map(|&k| s.meas[r][k]));
         let mut p = std::mem::take(&mut s.plant[r]);
         let res = self.eval(Block::Plant, t, r, &s.input, &mut p);
         s.plant[r] = p;

@@ -45,6 +45,8 @@ pub struct Layout {
     pub leader_map: Vec<usize>,
     /// Measured values.
     pub n_measures: usize,
+    /// Which measured values are plant signals (inputs of the plant block), by index.
+    pub measured_signals: Vec<usize>,
     /// Actuator signals (the first outputs of the controller block).
     pub n_outputs: usize,
     /// Fault channels.
@@ -117,6 +119,15 @@ impl Layout {
             n_exports: spec.exports.len(),
             leader_map,
             n_measures: spec.measures.len(),
+            measured_signals: (0..spec.measures.len())
+                .filter(|&k| {
+                    !spec
+                        .plant
+                        .states
+                        .iter()
+                        .any(|s| s.def.sym == spec.measures[k])
+                })
+                .collect(),
             n_outputs: spec.controller.outputs.len(),
             n_channels: spec.faults.channels.len(),
             ctrl_rates: roles(p, Block::Controller, Role::Rate),
