@@ -9,7 +9,13 @@
 //!   `CARGO_MANIFEST_DIR`; the expansion includes the file with `include_bytes!`, so
 //!   editing the spec rebuilds the crate.
 //!
-//! ```ignore
+//! - `certify!("specs/my.toml")` expands into one `#[test]` per `[[claims]]` entry of the
+//!   spec. Each calls `aftc_verify::verify::check_claim`: a claim marked
+//!   `expect = "holds"` fails its test unless it is certified (or sampled where the claim
+//!   says that is enough); `expect = "fails"` needs a counterexample. The failure message is
+//!   the report line with the counterexample.
+//!
+//! ```text
 //! aftc_macros::controller!("specs/li2023.toml");
 //! let p = li2023::PARAMS[0];
 //! assert_eq!(li2023::barrier(0.0, p.s_hi_l, p.s_lo_l), 0.0);
@@ -63,6 +69,58 @@ fn expand_controller(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Erro
 pub fn controller(input: TokenStream) -> TokenStream {
     let lit = syn::parse_macro_input!(input as LitStr);
     expand_controller(&lit)
+        .unwrap_or_else(syn::Error::into_compile_error)
+        .into()
+}
+
+/// A test name for claim `k` with equation number `eq`: `claim_44`, `claim_tanh_fact`, …
+fn test_name(eq: &str, k: usize, taken: &mut Vec<String>) -> proc_macro2::Ident {
+    let mut base: String = eq
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    base = base.trim_matches('_').to_string();
+    let mut name = format!("claim_{base}");
+    if taken.contains(&name) {
+        name = format!("{name}_{k}");
+    }
+    taken.push(name.clone());
+    proc_macro2::Ident::new(&name, Span::call_site())
+}
+
+fn expand_certify(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> {
+    let (spec, path) = load(lit)?;
+    let abs = LitStr::new(&path.display().to_string(), Span::call_site());
+    let file = LitStr::new(&lit.value(), Span::call_site());
+    let mut taken = Vec::new();
+    let tests = spec.claims.iter().enumerate().map(|(k, c)| {
+        let name = test_name(&c.eq, k, &mut taken);
+        let doc = format!(" ({}) {}: `{}`", c.eq, c.name, c.text);
+        quote::quote! {
+            #[doc = #doc]
+            #[test]
+            fn #name() {
+                match ::aftc_verify::verify::check_claim(include_str!(#abs), #file, #k) {
+                    Ok(report) => eprintln!("{report}"),
+                    Err(message) => panic!("{message}"),
+                }
+            }
+        }
+    });
+    Ok(quote::quote! { #(#tests)* })
+}
+
+/// Expands into one `#[test]` per claim of a spec file (see the crate docs).
+#[proc_macro]
+pub fn certify(input: TokenStream) -> TokenStream {
+    let lit = syn::parse_macro_input!(input as LitStr);
+    expand_certify(&lit)
         .unwrap_or_else(syn::Error::into_compile_error)
         .into()
 }

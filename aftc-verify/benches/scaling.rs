@@ -1,0 +1,198 @@
+//! Benchmark group `scaling`: the cost of simulating formations of `N` followers (N = 4 to
+//! 1024), as a chain and as a balanced binary tree under the reference robot, with the
+//! paper's per-robot spec on the generated model (RK4, 1 ms, 1 s of simulated time, the
+//! spec's fault schedule, trace and summary recorded).
+//!
+//! Robot `k` takes the parameters of li2023's follower `k mod 4` but starts on its desired
+//! place: 4 m from its leader at the bearing `ψ_d = psi_sign·π/6` of that parameter row,
+//! with its leader's heading, so that every run starts inside its constraints.
+//!
+//! After the group, a table gives the median time per simulated second and per
+//! follower-step (one RK4 step of one follower), whether the runs completed, and the
+//! exponent `p` of `cost ∝ N^p` fitted by least squares on log–log axes.
+
+use aftc_core::program::Program;
+use aftc_core::sim::{Formation, Integrator, Settings, SpecFaults, Stop, simulate_with};
+use aftc_core::spec::Spec;
+use aftc_verify::models::li2023;
+use criterion::{
+    BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
+};
+use std::f64::consts::PI;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+/// Formation sizes.
+const SIZES: [usize; 5] = [4, 16, 64, 256, 1024];
+/// Simulated time per run [s].
+const HORIZON: f64 = 1.0;
+/// RK4 step [s].
+const DT: f64 = 1e-3;
+/// Samples per size.
+const SAMPLES: usize = 10;
+/// Distance from a robot's start to its leader's [m] (the desired distance at t = 0).
+const START_DISTANCE: f64 = 4.0;
+
+/// One parameter row per robot of `formation`: li2023's rows in turn, with the initial
+/// pose on the desired place relative to the leader's initial pose.
+fn params_for(spec: &Spec, formation: &Formation) -> Vec<Vec<f64>> {
+    let table = spec
+        .param_table(None, &[])
+        .expect("default parameters")
+        .values;
+    let index = |name: &str| spec.param_index(name).expect("a parameter of li2023");
+    let (ix, iy, ith, isign) = (index("x0"), index("y0"), index("theta0"), index("psi_sign"));
+    let r0 = li2023::reference(&li2023::PARAMS[0], &li2023::ReferenceIn { t: 0.0 });
+    let mut rows: Vec<Vec<f64>> = Vec::with_capacity(formation.robots.len());
+    for (k, leader) in formation.leader.iter().enumerate() {
+        let (xl, yl, thl) = match *leader {
+            None => (r0.x, r0.y, r0.theta),
+            Some(j) => (rows[j][ix], rows[j][iy], rows[j][ith]),
+        };
+        let mut row = table[k % table.len()].clone();
+        // The leader is seen at bearing ψ_d from a robot heading like it.
+        let bearing = thl + row[isign] * PI / 6.0;
+        row[ix] = xl - START_DISTANCE * bearing.cos();
+        row[iy] = yl - START_DISTANCE * bearing.sin();
+        row[ith] = thl;
+        rows.push(row);
+    }
+    rows
+}
+
+/// The medians of one configuration.
+struct Point {
+    kind: &'static str,
+    n: usize,
+    /// Median wall time of one run (= per simulated second, the horizon being 1 s) [s].
+    median: f64,
+    /// Where the last run stopped early, if it did.
+    stop: Option<Stop>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+fn loglog_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|&(x, y)| (x.ln(), y.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
+    sxy / sxx
+}
+
+fn report(points: &[Point]) {
+    let steps = (HORIZON / DT).round();
+    eprintln!("\nscaling: RK4 {DT} s over {HORIZON} s, medians of {SAMPLES} samples");
+    eprintln!(
+        "{:<6} {:>6} {:>16} {:>20}  run",
+        "kind", "N", "s per sim. s", "ns per follower-step"
+    );
+    for p in points {
+        let status = match &p.stop {
+            None => "completed".to_string(),
+            Some(s) => format!("stopped: {s}"),
+        };
+        eprintln!(
+            "{:<6} {:>6} {:>16.4} {:>20.1}  {status}",
+            p.kind,
+            p.n,
+            p.median / HORIZON,
+            p.median / (p.n as f64 * steps) * 1e9
+        );
+    }
+    for kind in ["chain", "tree"] {
+        let xy: Vec<(f64, f64)> = points
+            .iter()
+            .filter(|p| p.kind == kind)
+            .map(|p| (p.n as f64, p.median))
+            .collect();
+        if xy.len() >= 2 {
+            eprintln!(
+                "{kind}: fitted cost ∝ N^{:.3} (least squares on log–log, N = {:?})",
+                loglog_slope(&xy),
+                xy.iter().map(|p| p.0).collect::<Vec<_>>()
+            );
+        }
+    }
+}
+
+fn scaling(c: &mut Criterion) {
+    let spec = Spec::default_spec().expect("the paper's spec loads");
+    let prog = Program::new(&spec).expect("the paper's spec lowers");
+    let faults = SpecFaults {
+        faults: &spec.faults,
+        model: &li2023::Model,
+    };
+    let settings = Settings {
+        t_end: HORIZON,
+        integrator: Integrator::Rk4 { dt: DT },
+        ..Settings::from_spec(&spec)
+    };
+    let mut group = c.benchmark_group("scaling");
+    group
+        .sample_size(SAMPLES)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
+    let mut points = Vec::new();
+    type Shape = fn(usize) -> Formation;
+    let kinds: [(&str, Shape); 2] = [("chain", Formation::chain), ("tree", Formation::tree)];
+    for (kind, make) in kinds {
+        for n in SIZES {
+            let formation = make(n);
+            let params = params_for(&spec, &formation);
+            let mut per_run: Vec<f64> = Vec::new();
+            let mut stop = None;
+            group.throughput(Throughput::Elements(
+                (n as f64 * HORIZON / DT).round() as u64
+            ));
+            group.bench_with_input(BenchmarkId::new(kind, n), &n, |b, _| {
+                b.iter_custom(|iters| {
+                    let start = Instant::now();
+                    for _ in 0..iters {
+                        let run = simulate_with(
+                            &spec,
+                            &prog,
+                            &li2023::Model,
+                            &formation,
+                            &params,
+                            &faults,
+                            &settings,
+                            &mut |_| {},
+                        )
+                        .expect("the formation starts inside its constraints");
+                        stop = black_box(run).stop;
+                    }
+                    let elapsed = start.elapsed();
+                    per_run.push(elapsed.as_secs_f64() / iters as f64);
+                    elapsed
+                });
+            });
+            // The last `SAMPLES` calls are criterion's samples (the others warmed up).
+            let measured = per_run.split_off(per_run.len().saturating_sub(SAMPLES));
+            if !measured.is_empty() {
+                points.push(Point {
+                    kind,
+                    n,
+                    median: median(measured),
+                    stop,
+                });
+            }
+        }
+    }
+    group.finish();
+    report(&points);
+}
+
+criterion_group!(benches, scaling);
+criterion_main!(benches);
