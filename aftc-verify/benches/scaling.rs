@@ -11,6 +11,9 @@
 //! follower-step (one RK4 step of one follower), whether the runs completed, and the
 //! exponent `p` of `cost ∝ N^p` fitted by least squares on log–log axes.
 
+#[path = "common/timing.rs"]
+mod timing;
+
 use aftc_core::program::Program;
 use aftc_core::sim::{Formation, Integrator, Settings, SpecFaults, Stop, simulate_with};
 use aftc_core::spec::Spec;
@@ -20,7 +23,7 @@ use criterion::{
 };
 use std::f64::consts::PI;
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Formation sizes.
 const SIZES: [usize; 5] = [4, 16, 64, 256, 1024];
@@ -68,16 +71,8 @@ struct Point {
     median: f64,
     /// Where the last run stopped early, if it did.
     stop: Option<Stop>,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    }
+    /// How many (robot, bound or domain) pairs the last run violated at some step.
+    violated: usize,
 }
 
 /// Least-squares slope of `ln y` against `ln x`.
@@ -101,6 +96,10 @@ fn report(points: &[Point]) {
         let status = match &p.stop {
             None => "completed".to_string(),
             Some(s) => format!("stopped: {s}"),
+        };
+        let status = match p.violated {
+            0 => format!("{status}, every constraint kept"),
+            k => format!("{status}, {k} constraints of robots violated"),
         };
         eprintln!(
             "{:<6} {:>6} {:>16.4} {:>20.1}  {status}",
@@ -152,14 +151,13 @@ fn scaling(c: &mut Criterion) {
             let formation = make(n);
             let params = params_for(&spec, &formation);
             let mut per_run: Vec<f64> = Vec::new();
-            let mut stop = None;
+            let (mut stop, mut violated) = (None, 0);
             group.throughput(Throughput::Elements(
                 (n as f64 * HORIZON / DT).round() as u64
             ));
             group.bench_with_input(BenchmarkId::new(kind, n), &n, |b, _| {
                 b.iter_custom(|iters| {
-                    let start = Instant::now();
-                    for _ in 0..iters {
+                    timing::time_runs(iters, &mut per_run, || {
                         let run = simulate_with(
                             &spec,
                             &prog,
@@ -171,21 +169,19 @@ fn scaling(c: &mut Criterion) {
                             &mut |_| {},
                         )
                         .expect("the formation starts inside its constraints");
-                        stop = black_box(run).stop;
-                    }
-                    let elapsed = start.elapsed();
-                    per_run.push(elapsed.as_secs_f64() / iters as f64);
-                    elapsed
+                        let run = black_box(run);
+                        violated = run.summary.margins.iter().filter(|m| !m.kept).count();
+                        stop = run.stop;
+                    })
                 });
             });
-            // The last `SAMPLES` calls are criterion's samples (the others warmed up).
-            let measured = per_run.split_off(per_run.len().saturating_sub(SAMPLES));
-            if !measured.is_empty() {
+            if let Some(median) = timing::sample_median(&per_run, SAMPLES) {
                 points.push(Point {
                     kind,
                     n,
-                    median: median(measured),
+                    median,
                     stop,
+                    violated,
                 });
             }
         }
