@@ -3,6 +3,7 @@
 
 pub mod campaign;
 pub mod check;
+pub mod claim;
 pub mod diag;
 pub mod interval;
 pub mod models;
@@ -11,3 +12,5 @@ pub mod report;
 pub mod sample;
 pub mod simulate;
 pub mod sos;
+pub mod theorem;
+pub mod verify;

@@ -46,6 +46,24 @@ enum Cmd {
     },
     /// Simulate the closed loop and write trace.csv, summary.json and figures.
     Simulate(SimArgs),
+    /// Verify the claims of the spec's stability proof: certified, sampled, falsified or
+    /// inconclusive, with the evidence.
+    Verify {
+        /// Spec file (default: the embedded li2023.toml).
+        spec: Option<PathBuf>,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Only the claims whose equation number or name contains this text.
+        #[arg(long)]
+        claim: Option<String>,
+        /// Also check Theorem 1's (60) on the instance, along the simulated reference run.
+        #[arg(long)]
+        theorem1: bool,
+        /// Horizon of that run, seconds.
+        #[arg(long, default_value_t = 100.0)]
+        t_end: f64,
+    },
     /// Monte Carlo fault campaign: random fault schedules and initial poses, in parallel.
     Campaign(CampaignArgs),
     /// Run every study the spec's figures need and render all of them.
@@ -440,6 +458,40 @@ fn paper_cmd(spec: Option<&Path>, out: &Path, t_end: Option<f64>) -> miette::Res
     Ok(())
 }
 
+fn verify_cmd(
+    spec: Option<&Path>,
+    json: bool,
+    claim: Option<&str>,
+    theorem1: bool,
+    t_end: f64,
+) -> miette::Result<()> {
+    let spec = load_spec(spec)?;
+    let pb = ProgressBar::new_spinner().with_style(
+        ProgressStyle::with_template("{spinner} verifying {msg}")
+            .map_err(|e| miette::miette!("{e}"))?,
+    );
+    let (text, met) =
+        aftc_verify::verify::run_cli(&spec, claim, json, &|name| pb.set_message(name.to_string()));
+    pb.finish_and_clear();
+    say!("{}", text.trim_end());
+    if theorem1 {
+        let r = aftc_verify::theorem::theorem1(&spec, t_end).map_err(|e| miette::miette!("{e}"))?;
+        say!(
+            "{}",
+            if json {
+                serde_json::to_string_pretty(&r).map_err(|e| miette::miette!("{e}"))?
+            } else {
+                r.table()
+            }
+        );
+    }
+    if met {
+        Ok(())
+    } else {
+        Err(miette::miette!("some claims do not meet their `expect`"))
+    }
+}
+
 fn derive_cmd(spec: Option<&std::path::Path>, function: Option<&str>) -> miette::Result<()> {
     let spec = load_spec(spec)?;
     let code = match function {
@@ -455,6 +507,13 @@ fn main() -> miette::Result<()> {
         Cmd::Derive { spec, function } => derive_cmd(spec.as_deref(), function.as_deref()),
         Cmd::Simulate(a) => simulate_cmd(&a),
         Cmd::Campaign(a) => campaign_cmd(&a),
+        Cmd::Verify {
+            spec,
+            json,
+            claim,
+            theorem1,
+            t_end,
+        } => verify_cmd(spec.as_deref(), json, claim.as_deref(), theorem1, t_end),
         Cmd::Paper { spec, out, t_end } => paper_cmd(spec.as_deref(), &out, t_end),
     }
 }

@@ -1,0 +1,670 @@
+//! Certification of a claim's margin; see the module doc of [`crate::claim`].
+
+use super::facts::{coordinate_prover, x_prover};
+use super::frac::{Algebra, Frac, split_content};
+use super::inline::{free_symbols, substitute};
+use super::sign::{Prover, Sign};
+use super::tape::ExprFn;
+use super::{Domain, Problem, Proof, Settings, products, quad};
+use crate::check;
+use crate::interval::{BnbOutcome, BnbSettings, prove_nonneg};
+use crate::poly::Poly;
+use crate::sos::{Certificate, CertifySettings, Method, certify_box};
+use aftc_core::expr::{Builtin, Graph, Id, Sym};
+
+/// A box and, when it is not the domain's closure, its description.
+type BoxAndNote = (Vec<(f64, f64)>, Option<Vec<String>>);
+
+/// The most coefficients of a Bernstein patch (the product of the degrees plus one).
+const MAX_BERNSTEIN: usize = 4096;
+
+/// A certified margin.
+#[derive(Default)]
+pub struct Certified {
+    /// One proof per piece.
+    pub proofs: Vec<Proof>,
+    /// The box certified, when smaller than the domain.
+    pub certified_box: Option<Vec<String>>,
+    /// The polynomial certificates among the proofs.
+    pub certificates: Vec<Certificate>,
+}
+
+/// Why the margin was not certified, with a candidate counterexample (domain point) when
+/// the interval search found one on the whole claim.
+pub struct NotCertified {
+    /// The reasons, method by method.
+    pub reason: String,
+    /// A point to confirm.
+    pub point: Option<Vec<f64>>,
+}
+
+fn fail(reason: impl Into<String>) -> NotCertified {
+    NotCertified {
+        reason: reason.into(),
+        point: None,
+    }
+}
+
+/// A numerator left over by the sign analysis: `poly >= 0` (`> 0`) must still be shown.
+struct Residual {
+    /// The numerator over the common denominator, without its content of known sign.
+    poly: Poly,
+    /// The component's fraction term by term, without the content common to its
+    /// numerators (better conditioned for an interval search than `poly`).
+    expr: Id,
+    /// The graph leaves of the polynomial's variables (claim variables, then atoms).
+    leaves: Vec<Id>,
+    has_atoms: bool,
+}
+
+/// Certifies the margin of `p` (see [`crate::claim`]).
+pub fn certify(p: &mut Problem, s: &Settings) -> Result<Certified, NotCertified> {
+    let mut run = Run {
+        s,
+        out: Certified::default(),
+    };
+    let margin = p.margin_expr();
+    let residuals = run.structural(p, margin);
+    match residuals {
+        Ok(list) => {
+            for r in list {
+                run.residual(p, r)?;
+            }
+        }
+        Err(why) => {
+            // Proofs of pieces found before the analysis gave up do not count.
+            run.out = Certified::default();
+            run.bnb(p, margin, true).map_err(|e| NotCertified {
+                reason: format!("{why}; {}", e.reason),
+                point: e.point,
+            })?;
+        }
+    }
+    Ok(run.out)
+}
+
+struct Run<'a> {
+    s: &'a Settings,
+    out: Certified,
+}
+
+impl Run<'_> {
+    /// Exact sign analysis of the margin's terms, then of each component's numerator; what
+    /// is left is returned. An error when the margin has no exact rational form.
+    fn structural(&mut self, p: &mut Problem, margin: Id) -> Result<Vec<Residual>, String> {
+        let mut roots = vec![margin];
+        roots.extend(p.domain.assume.iter().map(|a| a.g));
+        roots.extend(p.domain.vars.iter().flat_map(|v| [v.lo, v.hi]));
+        let strict = p.strict();
+        let mut alg = Algebra::new(&mut p.graph, p.domain.syms(), &roots);
+        let m = alg
+            .frac(margin)
+            .ok_or("the margin has no rational form over its atoms")?;
+        if !alg.exact {
+            return Err("its rational form needs rounded arithmetic".into());
+        }
+        let mut prover = x_prover(&mut alg, &p.domain);
+        if !alg.exact {
+            return Err("the domain's facts need rounded arithmetic".into());
+        }
+        let exact_steps = self.s.structural;
+        if let Some(facts) = exact_steps
+            .then(|| termwise(&mut alg, &mut prover, &m, strict))
+            .flatten()
+        {
+            self.out.proofs.push(Proof::Sign {
+                piece: format!("margin term by term ({} terms)", m.terms.len()),
+                facts,
+            });
+            return Ok(Vec::new());
+        }
+        let leaves: Vec<Id> = leaves_of(&mut alg, &p.domain.syms());
+        let comps = components(&mut alg, &m, &p.domain);
+        let mut left = Vec::new();
+        for (k, c) in comps.iter().enumerate() {
+            let n = clear(&mut alg, &mut prover, c)?;
+            if !alg.exact {
+                return Err("a common denominator needs rounded arithmetic".into());
+            }
+            let piece = format!("numerator of component {} of {}", k + 1, comps.len());
+            if let Some(proof) = self.exact_proof(&mut prover, &n, strict, piece) {
+                self.out.proofs.push(proof);
+                continue;
+            }
+            let has_atoms = (alg.n_claim_vars()..alg.n_vars()).any(|i| n.degree_in(i) > 0);
+            let expr = term_expr(&mut alg, &prover, c, &leaves, strict);
+            left.push(Residual {
+                poly: strip(&prover, &n, strict),
+                expr,
+                leaves: leaves.clone(),
+                has_atoms,
+            });
+        }
+        Ok(left)
+    }
+
+    /// An exact proof of `n >= 0` (`> 0`): sign analysis, else products of facts (none
+    /// when the exact steps are switched off).
+    fn exact_proof(
+        &self,
+        prover: &mut Prover,
+        n: &Poly,
+        strict: bool,
+        piece: String,
+    ) -> Option<Proof> {
+        if !self.s.structural {
+            return None;
+        }
+        match prover.prove(n, strict) {
+            Some(u) => Some(Proof::Sign {
+                piece,
+                facts: prover.describe(&u),
+            }),
+            None => fact_products(prover, n, strict),
+        }
+    }
+
+    /// Shows a residual numerator nonnegative: in coordinates by sign analysis, quadratic
+    /// form, polynomial certificates, then interval search; with atoms by interval search.
+    fn residual(&mut self, p: &mut Problem, r: Residual) -> Result<(), NotCertified> {
+        if r.has_atoms {
+            return self.bnb(p, r.expr, false);
+        }
+        let expr = poly_to_graph(&mut p.graph, &r.poly, &r.leaves);
+        let (subst, csyms) = p.domain.to_coordinates(&mut p.graph);
+        let e = substitute(&mut p.graph, expr, &subst);
+        let names = p.domain.coordinate_names(&p.graph);
+        let mut prover = coordinate_prover(&p.domain, &names);
+        let poly = {
+            let mut alg = Algebra::new(&mut p.graph, csyms, &[e]);
+            let f = alg.frac(e).filter(|_| alg.atoms.is_empty());
+            let f = f.ok_or_else(|| fail("the residual has no polynomial form in coordinates"))?;
+            let poly = clear(&mut alg, &mut prover, &f).map_err(fail)?;
+            alg.exact.then_some(poly)
+        };
+        let Some(poly) = poly else {
+            return self.bnb(p, r.expr, false);
+        };
+        let strict = p.strict();
+        let piece = "numerator in coordinates".to_string();
+        if let Some(proof) = self.exact_proof(&mut prover, &poly, strict, piece) {
+            self.out.proofs.push(proof);
+            return Ok(());
+        }
+        let mut reasons = vec![format!(
+            "sign analysis: not decided for {}",
+            poly.display_with(&name_refs(&names))
+        )];
+        if !strict && self.s.structural {
+            match self.quadratic(p, &poly, &mut prover, &names) {
+                Ok(()) => return Ok(()),
+                Err(e) => reasons.push(format!("quadratic form: {e}")),
+            }
+        }
+        match self.polynomial(p, &poly) {
+            Ok(()) => return Ok(()),
+            Err(e) => reasons.push(e),
+        }
+        self.bnb(p, r.expr, false)
+            .map_err(|e| fail(format!("{}; {}", reasons.join("; "), e.reason)))
+    }
+
+    /// `poly = yᵀQy` with every principal minor proven `>= 0` (by sign analysis, else by a
+    /// polynomial certificate).
+    fn quadratic(
+        &mut self,
+        p: &Problem,
+        poly: &Poly,
+        prover: &mut Prover,
+        names: &[String],
+    ) -> Result<(), String> {
+        let form = quad::find(poly).ok_or("not a quadratic form in any set of variables")?;
+        let minors = form
+            .principal_minors()
+            .ok_or("its minors need rounded arithmetic")?;
+        let mut facts = Vec::new();
+        for m in &minors {
+            match prover.prove(m, false) {
+                Some(u) => facts.extend(prover.describe(&u)),
+                None => self.polynomial(p, m).map_err(|e| {
+                    format!(
+                        "minor {} not shown >= 0: {e}",
+                        m.display_with(&name_refs(names))
+                    )
+                })?,
+            }
+        }
+        facts.sort();
+        facts.dedup();
+        let y = form.y.iter().map(|&i| names[i].clone()).collect();
+        self.out.proofs.push(Proof::QuadraticForm {
+            y,
+            minors: minors.len(),
+            facts,
+        });
+        Ok(())
+    }
+
+    /// A checked polynomial certificate of `poly >= 0` (`> 0`) on the coordinate box (shrunk
+    /// at open ends for a strict claim whose closed box fails).
+    fn polynomial(&mut self, p: &Problem, poly: &Poly) -> Result<(), String> {
+        let strict = p.strict();
+        let all: Vec<usize> = (0..p.domain.vars.len()).collect();
+        let err = |e: String| format!("polynomial certificates: {e}");
+        let closed = bounded_box(p, &all, 0.0).map_err(err)?.0;
+        let mut reasons = Vec::new();
+        let mut boxes = vec![(closed, None)];
+        if strict && p.domain.vars.iter().any(|v| v.lo_open || v.hi_open) {
+            boxes.push(bounded_box(p, &all, self.s.open_shrink).map_err(err)?);
+        }
+        for (bx, described) in boxes {
+            for &method in &self.s.methods {
+                match self.try_method(poly, &bx, method, strict) {
+                    Ok(()) => {
+                        self.out.certified_box = described.or(self.out.certified_box.take());
+                        return Ok(());
+                    }
+                    Err(e) => reasons.push(format!("{}: {e}", method_name(method))),
+                }
+            }
+        }
+        Err(reasons.join("; "))
+    }
+
+    fn try_method(
+        &mut self,
+        poly: &Poly,
+        bx: &[(f64, f64)],
+        method: Method,
+        strict: bool,
+    ) -> Result<(), String> {
+        let bernstein = method == Method::Bernstein;
+        let coefficients = (0..poly.n_vars())
+            .map(|i| poly.degree_in(i) as usize + 1)
+            .try_fold(1usize, usize::checked_mul);
+        if bernstein && coefficients.is_none_or(|c| c > MAX_BERNSTEIN) {
+            return Err(format!(
+                "more than {MAX_BERNSTEIN} coefficients per patch: degree too high"
+            ));
+        }
+        let cs = CertifySettings {
+            method,
+            degree: if bernstein {
+                0
+            } else {
+                self.s.degree.max(poly.degree())
+            },
+            strict,
+            max_patches: self.s.max_patches,
+            max_vars: self.s.max_vars,
+            ..CertifySettings::default()
+        };
+        let cert = certify_box(poly, bx, &cs).map_err(|e| e.to_string())?;
+        let report = check::check(poly, bx, &cert, strict).map_err(|e| e.to_string())?;
+        self.out.proofs.push(Proof::Certificate {
+            method: cert.kind().to_string(),
+            size: cert.size(),
+            pieces: report.pieces,
+            degree: poly.degree(),
+            n_vars: poly.n_vars(),
+            margin: report.margin,
+            residual_bound: report.residual_bound,
+            min_eigenvalue: report.min_eigenvalue,
+            exact: report.exact,
+        });
+        self.out.certificates.push(cert);
+        Ok(())
+    }
+
+    /// Interval branch-and-bound of `e >= 0` (an expression of the claim's variables) in
+    /// the coordinates it uses, on their box shrunk at open ends; kept assumptions `g >= 0`
+    /// enter as `max(e, −g)`. `whole` marks the claim's own margin, whose counterexamples
+    /// are reported.
+    fn bnb(&mut self, p: &mut Problem, e: Id, whole: bool) -> Result<(), NotCertified> {
+        let (subst, csyms) = p.domain.to_coordinates(&mut p.graph);
+        let (f, strict) = guarded(p, e);
+        let f = substitute(&mut p.graph, f, &subst);
+        let free = free_symbols(&p.graph, &[f]);
+        let used: Vec<usize> = (0..csyms.len())
+            .filter(|&k| free.contains(&csyms[k]))
+            .collect();
+        let vars: Vec<Sym> = used.iter().map(|&k| csyms[k]).collect();
+        let func = ExprFn::new(&mut p.graph, f, &vars).map_err(|e| fail(e.to_string()))?;
+        let (bx, described) = bounded_box(p, &used, self.s.open_shrink)
+            .map_err(|e| fail(format!("interval b&b: {e}")))?;
+        let settings = BnbSettings {
+            strict,
+            ..self.s.bnb.clone()
+        };
+        match prove_nonneg(&func, &bx, &settings) {
+            Ok(BnbOutcome::Proven { boxes, min_lower }) => {
+                self.out
+                    .proofs
+                    .push(Proof::BranchAndBound { boxes, min_lower });
+                self.out.certified_box = described.or(self.out.certified_box.take());
+                Ok(())
+            }
+            Ok(BnbOutcome::Counterexample { point, value }) => {
+                let mut c: Vec<f64> = p
+                    .domain
+                    .coordinate_box()
+                    .iter()
+                    .map(|(lo, hi)| lo + (hi - lo) / 2.0)
+                    .collect();
+                used.iter().zip(&point).for_each(|(&k, &x)| c[k] = x);
+                Err(NotCertified {
+                    reason: format!(
+                        "interval b&b: the {} is {value:e} at a point",
+                        if whole {
+                            "margin"
+                        } else {
+                            "residual numerator"
+                        }
+                    ),
+                    point: whole.then(|| p.domain.point(&c)),
+                })
+            }
+            Ok(BnbOutcome::Undecided {
+                boxes_left, reason, ..
+            }) => Err(fail(format!(
+                "interval b&b: {reason:?} with {boxes_left} boxes left"
+            ))),
+            Err(e) => Err(fail(format!("interval b&b: {e}"))),
+        }
+    }
+}
+
+/// `max(e, −g_1, …)` over the kept assumptions, and the strictness the search needs: a
+/// non-strict assumption `g >= 0` only excludes points where `−g > 0`, so the search must
+/// show `> 0`.
+fn guarded(p: &mut Problem, e: Id) -> (Id, bool) {
+    let mut f = e;
+    let mut strict = p.strict();
+    for a in p.domain.assume.clone() {
+        let ng = p.graph.neg(a.g);
+        f = p.graph.builtin(Builtin::Max, &[f, ng]);
+        strict |= !a.strict;
+    }
+    (f, strict)
+}
+
+/// Each term's sign, the denominators' included; the facts used when all are `>= 0`.
+fn termwise(
+    alg: &mut Algebra<'_>,
+    prover: &mut Prover,
+    m: &Frac,
+    strict: bool,
+) -> Option<Vec<String>> {
+    let mut facts = Vec::new();
+    let mut some_strict = !strict;
+    for (d, num) in &m.terms {
+        let (sign, mut used) = den_sign(alg, prover, d).ok()?;
+        let num = num.scale(sign);
+        let u = match prover.prove(&num, true) {
+            Some(u) => {
+                some_strict = true;
+                u
+            }
+            None => prover.prove(&num, false)?,
+        };
+        used.extend(prover.describe(&u));
+        facts.extend(used);
+    }
+    facts.sort();
+    facts.dedup();
+    some_strict.then_some(facts)
+}
+
+/// The sign (`±1`) of a denominator, and the facts that show every factor nonzero.
+fn den_sign(
+    alg: &mut Algebra<'_>,
+    prover: &mut Prover,
+    d: &[(usize, u32)],
+) -> Result<(f64, Vec<String>), String> {
+    let mut sign = 1.0;
+    let mut facts = Vec::new();
+    for &(f, e) in d {
+        let poly = alg.factors[f].clone();
+        let (positive, u) = prover.nonzero(&poly).ok_or_else(|| {
+            format!(
+                "the denominator factor {} may vanish on the domain",
+                poly_text(alg, &poly)
+            )
+        })?;
+        if !positive && e % 2 == 1 {
+            sign = -sign;
+        }
+        facts.extend(prover.describe(&u));
+    }
+    Ok((sign, facts))
+}
+
+/// A checked fact-products certificate of `n >= 0` (`> 0`).
+fn fact_products(prover: &Prover, n: &Poly, strict: bool) -> Option<Proof> {
+    let facts = prover.all_facts();
+    let cert = products::certify(n, &facts, strict)?;
+    let mut used: Vec<String> = cert
+        .terms
+        .iter()
+        .flat_map(|(s, _)| s.iter().map(|&i| facts[i].what.clone()))
+        .collect();
+    used.sort();
+    used.dedup();
+    Some(Proof::FactProducts {
+        products: cert.terms.len(),
+        facts: used,
+    })
+}
+
+/// `1` or `-1` when the monomial `x^content` is known to be `>= 0` or `<= 0` (strictly
+/// when `strict`), from the variables' signs.
+fn content_sign(prover: &Prover, content: &[u32], strict: bool) -> Option<f64> {
+    let (s, _) = prover.monomial(content);
+    let flipped = Sign {
+        neg: s.pos,
+        zero: s.zero,
+        pos: s.neg,
+    };
+    if s.at_least(strict) {
+        Some(1.0)
+    } else if flipped.at_least(strict) {
+        Some(-1.0)
+    } else {
+        None
+    }
+}
+
+/// `n` without its monomial content when that has a known sign (`n >= 0` then follows from
+/// the rest being `>= 0`, after the sign is multiplied in).
+fn strip(prover: &Prover, n: &Poly, strict: bool) -> Poly {
+    let (content, rest) = split_content(n);
+    match content_sign(prover, &content, strict) {
+        Some(sign) if content.iter().any(|&k| k > 0) => rest.scale(sign),
+        _ => n.clone(),
+    }
+}
+
+/// The component `c` as `Σ N_i / D_i` in the graph, each `N_i` divided by the content
+/// common to all of them when its sign is known (and that sign multiplied in).
+fn term_expr(alg: &mut Algebra<'_>, prover: &Prover, c: &Frac, leaves: &[Id], strict: bool) -> Id {
+    let n = alg.n_vars();
+    let content = c.terms.iter().fold(None::<Vec<u32>>, |acc, (_, p)| {
+        let (k, _) = split_content(p);
+        Some(acc.map_or(k.clone(), |a| {
+            a.iter().zip(&k).map(|(x, y)| *x.min(y)).collect()
+        }))
+    });
+    let content = content.unwrap_or_else(|| vec![0; n]);
+    let (content, sign) = match content_sign(prover, &content, strict) {
+        Some(sign) => (content, sign),
+        None => (vec![0; n], 1.0),
+    };
+    let factors = alg.factors.clone();
+    let g = alg.graph_mut();
+    let mut sum = g.num(0.0);
+    for (d, p) in &c.terms {
+        let shifted = p.terms().map(|(e, k)| {
+            (
+                e.iter().zip(&content).map(|(a, b)| a - b).collect(),
+                k * sign,
+            )
+        });
+        let q = Poly::from_terms(n, shifted).unwrap_or_else(|_| p.clone());
+        let mut den = g.num(1.0);
+        for &(f, e) in d {
+            let fg = poly_to_graph(g, &factors[f], leaves);
+            let pe = g.num(f64::from(e));
+            let fe = g.pow(fg, pe);
+            den = g.mul(den, fe);
+        }
+        let num = poly_to_graph(g, &q, leaves);
+        let t = g.div(num, den);
+        sum = g.add(sum, t);
+    }
+    sum
+}
+
+/// A fraction as one numerator whose sign is that of the fraction (the denominator's sign,
+/// proven, multiplied in).
+fn clear(alg: &mut Algebra<'_>, prover: &mut Prover, f: &Frac) -> Result<Poly, String> {
+    let (d, n) = alg.single(f);
+    let (sign, _) = den_sign(alg, prover, &d)?;
+    Ok(n.scale(sign))
+}
+
+fn poly_text(alg: &mut Algebra<'_>, p: &Poly) -> String {
+    let leaves = (0..alg.n_vars())
+        .map(|i| format!("x{i}"))
+        .collect::<Vec<_>>();
+    p.display_with(&name_refs(&leaves)).to_string()
+}
+
+fn name_refs(names: &[String]) -> Vec<&str> {
+    names.iter().map(String::as_str).collect()
+}
+
+/// The graph leaves of the algebra's polynomial variables.
+fn leaves_of(alg: &mut Algebra<'_>, syms: &[Sym]) -> Vec<Id> {
+    let mut out: Vec<Id> = syms.iter().map(|&s| alg.graph_mut().var_sym(s)).collect();
+    out.extend(alg.atoms.iter().copied());
+    out
+}
+
+/// The margin's terms grouped so that no two groups share a claim variable (atoms count
+/// with the variables of their arguments); terms without variables join the first group.
+fn components(alg: &mut Algebra<'_>, m: &Frac, d: &Domain) -> Vec<Frac> {
+    let nv = alg.n_claim_vars();
+    let syms = d.syms();
+    let deps: Vec<Vec<usize>> = (0..alg.n_vars())
+        .map(|i| match i.checked_sub(nv) {
+            None => vec![i],
+            Some(k) => free_symbols(alg.graph(), &[alg.atoms[k]])
+                .iter()
+                .filter_map(|s| syms.iter().position(|x| x == s))
+                .collect(),
+        })
+        .collect();
+    let term_vars: Vec<Vec<usize>> = m
+        .terms
+        .iter()
+        .map(|(den, num)| {
+            let used = |i: usize| {
+                num.degree_in(i) > 0 || den.iter().any(|&(f, _)| alg.factors[f].degree_in(i) > 0)
+            };
+            (0..alg.n_vars())
+                .filter(|&i| used(i))
+                .flat_map(|i| deps[i].clone())
+                .collect()
+        })
+        .collect();
+    let mut parent: Vec<usize> = (0..nv).collect();
+    for vs in &term_vars {
+        for w in vs.windows(2) {
+            let (a, b) = (root(&mut parent, w[0]), root(&mut parent, w[1]));
+            parent[a] = b;
+        }
+    }
+    let mut groups: Vec<(usize, Frac)> = Vec::new();
+    let mut constants = Vec::new();
+    for (t, vs) in m.terms.iter().zip(&term_vars) {
+        let Some(&v) = vs.first() else {
+            constants.push(t.clone());
+            continue;
+        };
+        let key = root(&mut parent, v);
+        match groups.iter().position(|(k, _)| *k == key) {
+            Some(i) => groups[i].1.terms.push(t.clone()),
+            None => groups.push((
+                key,
+                Frac {
+                    terms: vec![t.clone()],
+                },
+            )),
+        }
+    }
+    let mut out: Vec<Frac> = groups.into_iter().map(|(_, f)| f).collect();
+    match out.first_mut() {
+        Some(f) => f.terms.extend(constants),
+        None => out.push(Frac { terms: constants }),
+    }
+    out
+}
+
+fn root(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+/// `Σ c·Π leaf^e` in the graph.
+fn poly_to_graph(g: &mut Graph, p: &Poly, leaves: &[Id]) -> Id {
+    let mut sum = g.num(0.0);
+    for (e, c) in p.terms() {
+        let mut t = g.num(c);
+        for (i, &k) in e.iter().enumerate().filter(|(_, k)| **k > 0) {
+            let kk = g.num(f64::from(k));
+            let f = g.pow(leaves[i], kk);
+            t = g.mul(t, f);
+        }
+        sum = g.add(sum, t);
+    }
+    sum
+}
+
+fn method_name(m: Method) -> &'static str {
+    match m {
+        Method::Bernstein => "bernstein",
+        Method::Handelman => "handelman",
+        Method::Sdsos => "sdsos",
+        #[cfg(feature = "sdp")]
+        Method::Sos => "sos",
+    }
+}
+
+/// The box of the coordinates `used`, each open end moved inward by `eps` of the side's
+/// width, with its description when that changed it; an error for an unbounded side.
+fn bounded_box(p: &Problem, used: &[usize], eps: f64) -> Result<BoxAndNote, String> {
+    let all = p.domain.coordinate_box();
+    let names = p.domain.coordinate_names(&p.graph);
+    let mut text = Vec::new();
+    let mut shrunk = false;
+    let mut bx = Vec::new();
+    for &k in used {
+        let (v, (lo, hi)) = (&p.domain.vars[k], all[k]);
+        if !lo.is_finite() || !hi.is_finite() {
+            return Err(format!(
+                "unbounded domain: {} ∈ [{lo}, {hi}] (a bounded box is needed)",
+                v.name
+            ));
+        }
+        let w = (hi - lo) * eps;
+        let lo = if v.lo_open { lo + w } else { lo };
+        let hi = if v.hi_open { hi - w } else { hi };
+        shrunk |= v.lo_open || v.hi_open;
+        text.push(format!("{} ∈ [{lo}, {hi}]", names[k]));
+        bx.push((lo, hi));
+    }
+    Ok((bx, shrunk.then_some(text)))
+}

@@ -1,0 +1,624 @@
+//! Exact rational algebra over *atoms*: an expression becomes a sum of fractions `N / D`
+//! where `N` is a polynomial in the claim's variables and its atoms (non-polynomial
+//! subexpressions: `tanh(…)`, `cos(…)`, `sqrt(…)`, …, each an extra polynomial variable) and
+//! `D` a product of powers of registered *factors* (polynomials, normalised to a positive
+//! leading coefficient). Terms with equal `D` are added, so equal terms on both sides of a
+//! claim cancel exactly; after every product, factors of `D` that divide `N` exactly are
+//! cancelled. Two rewrites keep atoms canonical: `x·sign(x) = |x|` and `|x|² = x²`; and
+//! `sqrt(X)^(2k) = X^k`.
+//!
+//! Every operation is checked to be exact in f64 (with [`Tracked`]); [`Algebra::exact`]
+//! turns false as soon as one rounded, and the results then only approximate the claim.
+
+use crate::interval::round;
+use crate::poly::{Poly, Tracked};
+use aftc_core::expr::{Builtin, Callee, Graph, Id, Node, Sym};
+use std::collections::HashMap;
+
+/// Exponents of the denominator factors, sorted by factor index, no zero exponents.
+pub type Den = Vec<(usize, u32)>;
+
+/// A sum of fractions with distinct denominators.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Frac {
+    /// `(D, N)` pairs.
+    pub terms: Vec<(Den, Poly)>,
+}
+
+/// The largest integer power expanded (larger powers are atoms).
+const MAX_POW: f64 = 32.0;
+
+/// The converter and its registries.
+pub struct Algebra<'g> {
+    g: &'g mut Graph,
+    vars: Vec<Sym>,
+    /// The atoms' defining nodes; atom `k` is polynomial variable `vars.len() + k`.
+    pub atoms: Vec<Id>,
+    /// The denominator factors.
+    pub factors: Vec<Poly>,
+    /// Whether every operation so far was exact.
+    pub exact: bool,
+    /// The atom whose variable stands for atom `k` (itself, or an equal earlier atom).
+    alias: Vec<usize>,
+    n: usize,
+    memo: HashMap<Id, Option<Frac>>,
+    /// `(sign atom, abs atom, variable)` triples for the `x·sign(x) = |x|` rewrite.
+    sign_abs: Vec<(usize, usize, usize)>,
+}
+
+/// Whether the node is not a polynomial operation (an atom), given its children.
+fn is_atom(g: &Graph, id: Id) -> bool {
+    match g.node(id) {
+        Node::Call(..) | Node::Select(..) => true,
+        Node::Pow(_, b) => !g
+            .as_num(*b)
+            .is_some_and(|n| n.fract() == 0.0 && n.abs() <= MAX_POW),
+        _ => false,
+    }
+}
+
+impl<'g> Algebra<'g> {
+    /// An algebra over the polynomial variables `vars` whose atoms are those reachable from
+    /// `roots`.
+    pub fn new(g: &'g mut Graph, vars: Vec<Sym>, roots: &[Id]) -> Self {
+        let atoms = collect_atoms(g, roots);
+        let mut a = Algebra {
+            n: vars.len() + atoms.len(),
+            g,
+            vars,
+            alias: (0..atoms.len()).collect(),
+            atoms,
+            factors: Vec::new(),
+            exact: true,
+            memo: HashMap::new(),
+            sign_abs: Vec::new(),
+        };
+        a.merge_equal_atoms();
+        a.pair_signs_with_abs();
+        a
+    }
+
+    /// The graph.
+    pub fn graph(&self) -> &Graph {
+        self.g
+    }
+
+    /// The graph, to add nodes.
+    pub fn graph_mut(&mut self) -> &mut Graph {
+        self.g
+    }
+
+    /// The number of polynomial variables (claim variables, then atoms).
+    pub fn n_vars(&self) -> usize {
+        self.n
+    }
+
+    /// The number of claim variables (the first polynomial variables).
+    pub fn n_claim_vars(&self) -> usize {
+        self.vars.len()
+    }
+
+    /// Makes atoms that apply the same function to arguments with equal rational forms
+    /// (`tanh(a*b/c)` and `tanh(b*a/c)`) one variable.
+    fn merge_equal_atoms(&mut self) {
+        let mut keys: Vec<Option<(Callee, Vec<Frac>)>> = Vec::new();
+        for k in 0..self.atoms.len() {
+            let key = match self.g.node(self.atoms[k]).clone() {
+                Node::Call(f, args) => args
+                    .iter()
+                    .map(|&x| self.frac(x))
+                    .collect::<Option<Vec<_>>>()
+                    .map(|a| (f, a)),
+                _ => None,
+            };
+            if let Some(j) = key.as_ref().and_then(|key| {
+                keys.iter()
+                    .position(|o| o.as_ref().is_some_and(|o| same_call(o, key)))
+            }) {
+                self.alias[k] = self.alias[j];
+            }
+            keys.push(key);
+        }
+    }
+
+    /// Adds `|x|` atoms for every `sign(x)` of a variable `x`, and records the pairs.
+    fn pair_signs_with_abs(&mut self) {
+        for k in 0..self.atoms.len() {
+            let Node::Call(Callee::Builtin(Builtin::Sign), args) =
+                self.g.node(self.atoms[k]).clone()
+            else {
+                continue;
+            };
+            let Node::Var(s) = *self.g.node(args[0]) else {
+                continue;
+            };
+            let Some(x) = self.vars.iter().position(|&v| v == s) else {
+                continue;
+            };
+            let abs = self.g.builtin(Builtin::Abs, &args);
+            let a = match self.atoms.iter().position(|&t| t == abs) {
+                Some(a) => a,
+                None => {
+                    self.atoms.push(abs);
+                    self.alias.push(self.atoms.len() - 1);
+                    self.n += 1;
+                    self.atoms.len() - 1
+                }
+            };
+            let nv = self.vars.len();
+            self.sign_abs
+                .push((nv + self.alias[k], nv + self.alias[a], x));
+        }
+    }
+
+    fn var(&self, i: usize) -> Poly {
+        Poly::var(i, self.n)
+    }
+
+    fn constant(&self, c: f64) -> Poly {
+        Poly::constant(c, self.n)
+    }
+
+    /// `e` as a [`Frac`], `None` when it has a leaf that is not a variable or a number.
+    pub fn frac(&mut self, e: Id) -> Option<Frac> {
+        if let Some(f) = self.memo.get(&e) {
+            return f.clone();
+        }
+        let f = self.convert(e);
+        self.memo.insert(e, f.clone());
+        f
+    }
+
+    fn convert(&mut self, e: Id) -> Option<Frac> {
+        if let Some(k) = self.atoms.iter().position(|&a| a == e) {
+            return Some(Frac::poly(self.var(self.vars.len() + self.alias[k])));
+        }
+        match self.g.node(e).clone() {
+            Node::Num(b) => {
+                let c = f64::from_bits(b);
+                c.is_finite().then(|| Frac::poly(self.constant(c)))
+            }
+            Node::Var(s) => {
+                let i = self.vars.iter().position(|&v| v == s)?;
+                Some(Frac::poly(self.var(i)))
+            }
+            Node::Neg(a) => Some(self.frac(a)?.neg()),
+            Node::Add(a, b) => {
+                let (a, b) = (self.frac(a)?, self.frac(b)?);
+                Some(self.add(&a, &b))
+            }
+            Node::Sub(a, b) => {
+                let (a, b) = (self.frac(a)?, self.frac(b)?.neg());
+                Some(self.add(&a, &b))
+            }
+            Node::Mul(a, b) => {
+                let (a, b) = (self.frac(a)?, self.frac(b)?);
+                Some(self.mul(&a, &b))
+            }
+            Node::Div(a, b) => {
+                let a = self.frac(a)?;
+                let r = self.recip_node(b)?;
+                Some(self.mul(&a, &r))
+            }
+            Node::Pow(a, b) => self.power(a, b),
+            Node::Call(..) | Node::Select(..) => None,
+        }
+    }
+
+    /// `a^n` for an integer constant `n` (`sqrt(X)^(2k) = X^k`).
+    fn power(&mut self, a: Id, b: Id) -> Option<Frac> {
+        let n = self.g.as_num(b)?;
+        if let Node::Call(Callee::Builtin(Builtin::Sqrt), x) = self.g.node(a).clone() {
+            if n.rem_euclid(2.0) == 0.0 {
+                let x = self.frac(x[0])?;
+                return self.powi(&x, n / 2.0);
+            }
+        }
+        let a = self.frac(a)?;
+        self.powi(&a, n)
+    }
+
+    fn powi(&mut self, a: &Frac, n: f64) -> Option<Frac> {
+        if n < 0.0 {
+            let p = self.powi(a, -n)?;
+            return self.recip(&p);
+        }
+        let mut acc = Frac::poly(self.constant(1.0));
+        let mut base = a.clone();
+        let mut k = n as u32;
+        while k > 0 {
+            if k & 1 == 1 {
+                acc = self.mul(&acc, &base);
+            }
+            k >>= 1;
+            if k > 0 {
+                base = self.mul(&base, &base);
+            }
+        }
+        Some(acc)
+    }
+
+    fn tracked(&mut self, t: &Tracked) -> Poly {
+        self.exact &= t.is_exact();
+        t.value().clone()
+    }
+
+    fn padd(&mut self, a: &Poly, b: &Poly) -> Poly {
+        let t = Tracked::exact(a).add(&Tracked::exact(b));
+        self.tracked(&t)
+    }
+
+    fn pmul(&mut self, a: &Poly, b: &Poly) -> Poly {
+        let t = Tracked::exact(a).mul(&Tracked::exact(b));
+        self.tracked(&t)
+    }
+
+    /// `a + b`.
+    pub fn add(&mut self, a: &Frac, b: &Frac) -> Frac {
+        let mut out = a.clone();
+        for (d, p) in &b.terms {
+            self.insert(&mut out, d.clone(), p.clone());
+        }
+        out
+    }
+
+    /// Adds the term `p / d` to `f`.
+    fn insert(&mut self, f: &mut Frac, d: Den, p: Poly) {
+        if p.is_zero() {
+            return;
+        }
+        match f.terms.iter().position(|(e, _)| *e == d) {
+            Some(i) => {
+                let s = self.padd(&f.terms[i].1, &p);
+                if s.is_zero() {
+                    f.terms.remove(i);
+                } else {
+                    f.terms[i].1 = s;
+                }
+            }
+            None => f.terms.push((d, p)),
+        }
+    }
+
+    /// `a · b`, with cancellation.
+    pub fn mul(&mut self, a: &Frac, b: &Frac) -> Frac {
+        let mut out = Frac::default();
+        for (da, pa) in &a.terms {
+            for (db, pb) in &b.terms {
+                let prod = self.pmul(pa, pb);
+                let prod = self.canonical(&prod);
+                let (d, p) = self.cancel(merge(da, db, 1), prod);
+                self.insert(&mut out, d, p);
+            }
+        }
+        out
+    }
+
+    /// `1 / e` keeping the factors written in `e` (a product, quotient or power) apart, so
+    /// that they are registered as separate denominator factors.
+    fn recip_node(&mut self, e: Id) -> Option<Frac> {
+        let is_int = |g: &Graph, b: Id| {
+            g.as_num(b)
+                .is_some_and(|n| n.fract() == 0.0 && n.abs() <= MAX_POW)
+        };
+        if self.atoms.contains(&e) {
+            let f = self.frac(e)?;
+            return self.recip(&f);
+        }
+        match self.g.node(e).clone() {
+            Node::Mul(a, b) => {
+                let (a, b) = (self.recip_node(a)?, self.recip_node(b)?);
+                Some(self.mul(&a, &b))
+            }
+            Node::Div(a, b) => {
+                let (a, b) = (self.recip_node(a)?, self.frac(b)?);
+                Some(self.mul(&a, &b))
+            }
+            Node::Neg(a) => Some(self.recip_node(a)?.neg()),
+            Node::Pow(a, b) if is_int(self.g, b) && !self.is_sqrt(a) => {
+                let r = self.recip_node(a)?;
+                let n = self.g.as_num(b)?;
+                self.powi(&r, n)
+            }
+            _ => {
+                let f = self.frac(e)?;
+                self.recip(&f)
+            }
+        }
+    }
+
+    fn is_sqrt(&self, e: Id) -> bool {
+        matches!(
+            self.g.node(e),
+            Node::Call(Callee::Builtin(Builtin::Sqrt), _)
+        )
+    }
+
+    /// `1 / a`, `None` for `a = 0`.
+    pub fn recip(&mut self, a: &Frac) -> Option<Frac> {
+        let (d, p) = self.single(a);
+        if p.is_zero() {
+            return None;
+        }
+        let (content, rest) = split_content(&p);
+        let mut den: Den = Vec::new();
+        for (i, &k) in content.iter().enumerate().filter(|(_, k)| **k > 0) {
+            let (id, _) = self.factor(self.var(i));
+            den = merge(&den, &vec![(id, k)], 1);
+        }
+        let unit =
+            rest.n_terms() == 1 && rest.degree() == 0 && rest.terms().all(|(_, c)| c.abs() == 1.0);
+        let sign = if unit {
+            rest.terms().map(|(_, c)| c).sum()
+        } else {
+            let (id, sign) = self.factor(rest);
+            den = merge(&den, &vec![(id, 1)], 1);
+            sign
+        };
+        let num = self.expand(&d).scale(sign);
+        let (den, num) = self.cancel(den, num);
+        Some(Frac {
+            terms: vec![(den, num)],
+        })
+    }
+
+    /// The index of factor `p` (normalised to a positive leading coefficient) and the sign
+    /// taken out of it.
+    fn factor(&mut self, p: Poly) -> (usize, f64) {
+        let lead = p.terms().last().map_or(1.0, |(_, c)| c);
+        let (p, sign) = if lead < 0.0 {
+            (p.scale(-1.0), -1.0)
+        } else {
+            (p, 1.0)
+        };
+        let id = match self.factors.iter().position(|f| *f == p) {
+            Some(i) => i,
+            None => {
+                self.factors.push(p);
+                self.factors.len() - 1
+            }
+        };
+        (id, sign)
+    }
+
+    /// `Π factor^e` expanded.
+    pub fn expand(&mut self, d: &Den) -> Poly {
+        let mut acc = self.constant(1.0);
+        for &(f, e) in d {
+            for _ in 0..e {
+                let fp = self.factors[f].clone();
+                acc = self.pmul(&acc, &fp);
+            }
+        }
+        acc
+    }
+
+    /// `a` as one fraction `N / D` (`D` the least common denominator of its terms).
+    pub fn single(&mut self, a: &Frac) -> (Den, Poly) {
+        let mut lcm: Den = Vec::new();
+        for (d, _) in &a.terms {
+            lcm = lcm_of(&lcm, d);
+        }
+        let mut num = Poly::zero(self.n);
+        for (d, p) in &a.terms {
+            let missing = merge(&lcm, d, -1);
+            let m = self.expand(&missing);
+            let t = self.pmul(p, &m);
+            num = self.padd(&num, &t);
+        }
+        self.cancel(lcm, num)
+    }
+
+    /// Removes from `d` the factors that divide `p` exactly.
+    fn cancel(&mut self, d: Den, mut p: Poly) -> (Den, Poly) {
+        let mut out = Vec::new();
+        for (f, mut e) in d {
+            while e > 0 {
+                match divide_exact(&p, &self.factors[f]) {
+                    Some(q) => {
+                        p = q;
+                        e -= 1;
+                    }
+                    None => break,
+                }
+            }
+            if e > 0 {
+                out.push((f, e));
+            }
+        }
+        (out, p)
+    }
+
+    /// Applies `x·sign(x) = |x|` and `|x|² = x²` to every monomial.
+    fn canonical(&mut self, p: &Poly) -> Poly {
+        if self.sign_abs.is_empty() {
+            return p.clone();
+        }
+        let mut acc = Tracked::exact(&Poly::zero(self.n));
+        for (e, c) in p.terms() {
+            let mut e = e.to_vec();
+            for &(s, a, x) in &self.sign_abs {
+                let k = e[s].min(e[x]);
+                (e[s], e[x], e[a]) = (e[s] - k, e[x] - k, e[a] + k);
+                let pairs = e[a] / 2;
+                (e[a], e[x]) = (e[a] - 2 * pairs, e[x] + 2 * pairs);
+            }
+            acc.accumulate(&Tracked::exact(&Poly::monomial(e, 1.0)), c);
+        }
+        self.tracked(&acc)
+    }
+}
+
+/// Whether two calls apply the same function to equal fractions (terms in any order).
+fn same_call(a: &(Callee, Vec<Frac>), b: &(Callee, Vec<Frac>)) -> bool {
+    let same = |x: &Frac, y: &Frac| {
+        x.terms.len() == y.terms.len() && x.terms.iter().all(|t| y.terms.contains(t))
+    };
+    a.0 == b.0 && a.1.len() == b.1.len() && a.1.iter().zip(&b.1).all(|(x, y)| same(x, y))
+}
+
+impl Frac {
+    /// The polynomial `p` as a fraction.
+    pub fn poly(p: Poly) -> Frac {
+        if p.is_zero() {
+            return Frac::default();
+        }
+        Frac {
+            terms: vec![(Vec::new(), p)],
+        }
+    }
+
+    /// `-self`.
+    pub fn neg(&self) -> Frac {
+        Frac {
+            terms: self
+                .terms
+                .iter()
+                .map(|(d, p)| (d.clone(), p.scale(-1.0)))
+                .collect(),
+        }
+    }
+
+    /// The polynomial, when `self` has no denominator.
+    pub fn as_poly(&self, n: usize) -> Option<Poly> {
+        match self.terms.as_slice() {
+            [] => Some(Poly::zero(n)),
+            [(d, p)] if d.is_empty() => Some(p.clone()),
+            _ => None,
+        }
+    }
+}
+
+/// `a + sign·b` exponent-wise (`sign = -1` subtracts; zero exponents dropped).
+fn merge(a: &Den, b: &Den, sign: i64) -> Den {
+    let mut m: std::collections::BTreeMap<usize, i64> =
+        a.iter().map(|&(f, e)| (f, e.into())).collect();
+    for &(f, e) in b {
+        *m.entry(f).or_insert(0) += sign * i64::from(e);
+    }
+    m.into_iter()
+        .filter(|(_, e)| *e > 0)
+        .map(|(f, e)| (f, u32::try_from(e).unwrap_or(u32::MAX)))
+        .collect()
+}
+
+/// The exponent-wise maximum.
+fn lcm_of(a: &Den, b: &Den) -> Den {
+    let mut m: std::collections::BTreeMap<usize, u32> = a.iter().copied().collect();
+    for &(f, e) in b {
+        let x = m.entry(f).or_insert(0);
+        *x = (*x).max(e);
+    }
+    m.into_iter().collect()
+}
+
+/// The monomial content of `p` (the exponent-wise minimum over its terms) and `p` divided by it.
+pub fn split_content(p: &Poly) -> (Vec<u32>, Poly) {
+    let n = p.n_vars();
+    let mut content: Option<Vec<u32>> = None;
+    for (e, _) in p.terms() {
+        content = Some(match content {
+            None => e.to_vec(),
+            Some(c) => c.iter().zip(e).map(|(a, b)| (*a).min(*b)).collect(),
+        });
+    }
+    let content = content.unwrap_or_else(|| vec![0; n]);
+    let rest = p
+        .terms()
+        .map(|(e, c)| (e.iter().zip(&content).map(|(a, b)| a - b).collect(), c));
+    let rest = Poly::from_terms(n, rest).unwrap_or_else(|_| p.clone());
+    (content, rest)
+}
+
+/// `p / f` when `f` divides `p` and every step of the division is exact in f64.
+pub fn divide_exact(p: &Poly, f: &Poly) -> Option<Poly> {
+    if (0..f.n_vars()).any(|i| f.degree_in(i) > p.degree_in(i)) {
+        return None;
+    }
+    let (ef, cf) = f.terms().last()?;
+    let ef = ef.to_vec();
+    let n = p.n_vars().max(f.n_vars());
+    let mut r = Tracked::exact(p);
+    let mut q = Poly::zero(n);
+    let mut steps = 0;
+    while let Some((er, cr)) = r.value().terms().last() {
+        steps += 1;
+        if steps > 4 * p.n_terms() + 64 || er.iter().zip(&ef).any(|(a, b)| a < b) {
+            return None;
+        }
+        let c = round::div(cr, cf);
+        if !c.is_exact() {
+            return None;
+        }
+        let shift: Vec<u32> = (0..n)
+            .map(|i| er.get(i).copied().unwrap_or(0) - ef.get(i).copied().unwrap_or(0))
+            .collect();
+        let m = Poly::monomial(shift, c.value);
+        q = q.add(&m);
+        r = r.sub(&Tracked::exact(&m).mul(&Tracked::exact(f)));
+        if !r.is_exact() {
+            return None;
+        }
+    }
+    Some(q)
+}
+
+/// Every atom reachable from `roots` (also inside other atoms' arguments), children first.
+fn collect_atoms(g: &Graph, roots: &[Id]) -> Vec<Id> {
+    let mut seen = std::collections::HashSet::new();
+    let mut atoms = Vec::new();
+    let mut stack: Vec<(Id, bool)> = roots.iter().map(|&r| (r, false)).collect();
+    while let Some((n, done)) = stack.pop() {
+        if done {
+            if is_atom(g, n) {
+                atoms.push(n);
+            }
+            continue;
+        }
+        if !seen.insert(n) {
+            continue;
+        }
+        stack.push((n, true));
+        stack.extend(g.children(n).into_iter().map(|c| (c, false)));
+    }
+    atoms
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aftc_core::expr::lower::lower_str;
+
+    /// The claim variables `x`, `y` and the rational form of `text`.
+    fn frac_of(g: &mut Graph, text: &str) -> (Frac, bool, usize) {
+        let e = lower_str(g, text).unwrap();
+        let vars = vec![g.sym("x"), g.sym("y")];
+        let mut a = Algebra::new(g, vars, &[e]);
+        let f = a.frac(e).unwrap();
+        (f, a.exact, a.n_vars())
+    }
+
+    #[test]
+    fn equal_terms_cancel_and_factors_divide_out() {
+        let mut g = Graph::new();
+        let (f, exact, n) = frac_of(&mut g, "(x^2 - 1)/(x - 1) - x");
+        assert!(exact);
+        assert_eq!(f.as_poly(n), Some(Poly::constant(1.0, n)));
+        let (f, _, n) = frac_of(&mut g, "x/((x - y)*(x + y)) - x/(x + y)/(x - y)");
+        assert_eq!(f.as_poly(n), Some(Poly::zero(n)));
+    }
+
+    #[test]
+    fn atoms_with_equal_arguments_are_one_variable() {
+        let mut g = Graph::new();
+        let (f, _, n) = frac_of(&mut g, "tanh(x*y/2) - tanh(y*x*0.5) + x*sign(x) - abs(x)");
+        assert_eq!(f.as_poly(n), Some(Poly::zero(n)));
+    }
+
+    #[test]
+    fn rounding_is_noticed() {
+        let mut g = Graph::new();
+        assert!(!frac_of(&mut g, "(0.1*x + 0.2)*(0.3*x + 0.7)").1);
+        assert!(frac_of(&mut g, "(0.5*x + 2)*(0.25*x - 1)").1);
+    }
+}

@@ -1,0 +1,205 @@
+//! Certificates from products of facts (a Handelman-type LP over the claim's own facts):
+//! `p = c_0 + Σ_j c_j Π_{i ∈ S_j} g_i` with `c >= 0` and `g_i >= 0` the facts (interval
+//! ends, variable signs, `|x| ∓ x >= 0`, `1 ∓ tanh(…) > 0`, assumptions …), `|S_j| <= 2`.
+//!
+//! The LP (on clarabel) minimises a generic positive weighting of `c`, so that its optimum is
+//! a vertex; the solution is snapped to a dyadic grid and the identity is then recomputed
+//! with [`Tracked`] arithmetic: the certificate is accepted only when it holds *exactly* in
+//! f64 with `c >= 0` (`c_0 > 0` for a strict claim). The solver's status alone decides nothing.
+
+use super::sign::Fact;
+use crate::poly::{Poly, Tracked};
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use std::collections::BTreeMap;
+
+/// The most facts combined (products of pairs grow quadratically).
+const MAX_FACTS: usize = 40;
+/// Significant bits kept when snapping the LP solution.
+const SNAP_BITS: i32 = 20;
+
+/// A checked identity `p = constant + Σ coef · Π facts`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProductCert {
+    /// The constant `c_0`.
+    pub constant: f64,
+    /// The products used: fact indices and coefficient.
+    pub terms: Vec<(Vec<usize>, f64)>,
+}
+
+/// A certificate that `p >= 0` (`> 0` when `strict`) from products of at most two `facts`.
+pub fn certify(p: &Poly, facts: &[Fact], strict: bool) -> Option<ProductCert> {
+    let n = p.n_vars();
+    let uses = |f: &Poly| (0..n).all(|i| f.degree_in(i) == 0 || p.degree_in(i) > 0);
+    let idx: Vec<usize> = (0..facts.len())
+        .filter(|&i| facts[i].poly.degree() > 0 && uses(&facts[i].poly))
+        .take(MAX_FACTS)
+        .collect();
+    let mut sets: Vec<Vec<usize>> = idx.iter().map(|&i| vec![i]).collect();
+    for (a, &i) in idx.iter().enumerate() {
+        sets.extend(idx[a..].iter().map(|&j| vec![i, j]));
+    }
+    let polys: Vec<(Vec<usize>, Poly)> = sets
+        .into_iter()
+        .filter_map(|s| product(facts, &s, n).map(|q| (s, q)))
+        .collect();
+    let x = solve(p, &polys, strict)?;
+    let cert = snapped(&x, &polys);
+    check(p, facts, &cert, strict).then_some(cert)
+}
+
+/// `Π facts[s]` when computed exactly.
+fn product(facts: &[Fact], s: &[usize], n: usize) -> Option<Poly> {
+    let mut acc = Tracked::exact(&Poly::constant(1.0, n));
+    for &i in s {
+        acc = acc.mul(&Tracked::exact(&facts[i].poly));
+    }
+    acc.is_exact().then(|| acc.value().clone())
+}
+
+/// clarabel's `A`, `b` for `c_0 + Σ c_j q_j = p` (one zero-cone row per monomial) and
+/// `c >= 0` (one nonnegative-cone row per variable), and the number of identity rows;
+/// `None` when a monomial of `p` appears in no product.
+fn constraints(
+    p: &Poly,
+    polys: &[(Vec<usize>, Poly)],
+) -> Option<(CscMatrix<f64>, Vec<f64>, usize)> {
+    let nv = polys.len() + 1;
+    let mut rows: BTreeMap<Vec<u32>, Vec<(usize, f64)>> = BTreeMap::new();
+    rows.entry(vec![0; p.n_vars()]).or_default().push((0, 1.0));
+    for (j, (_, q)) in polys.iter().enumerate() {
+        for (e, c) in q.terms() {
+            rows.entry(e.to_vec()).or_default().push((j + 1, c));
+        }
+    }
+    if p.terms().any(|(e, _)| !rows.contains_key(e)) {
+        return None;
+    }
+    let mut t: (Vec<usize>, Vec<usize>, Vec<f64>) = Default::default();
+    let mut b = Vec::new();
+    for (r, (e, form)) in rows.iter().enumerate() {
+        for &(j, c) in form {
+            t.0.push(r);
+            t.1.push(j);
+            t.2.push(c);
+        }
+        b.push(p.coeff(e));
+    }
+    let m = rows.len();
+    for j in 0..nv {
+        t.0.push(m + j);
+        t.1.push(j);
+        t.2.push(-1.0);
+        b.push(0.0);
+    }
+    Some((
+        CscMatrix::new_from_triplets(m + nv, nv, t.0, t.1, t.2),
+        b,
+        m,
+    ))
+}
+
+/// The LP: `c_0 + Σ c_j q_j = p` coefficientwise, `c >= 0`, minimising generic weights
+/// (maximising `c_0` when `strict`). `x[0]` is `c_0`.
+fn solve(p: &Poly, polys: &[(Vec<usize>, Poly)], strict: bool) -> Option<Vec<f64>> {
+    let nv = polys.len() + 1;
+    let (a, b, m) = constraints(p, polys)?;
+    let golden = 0.618_033_988_749_895_f64;
+    let mut q: Vec<f64> = (0..nv).map(|j| 1.0 + (j as f64 * golden).fract()).collect();
+    if strict {
+        q[0] = -1.0;
+    }
+    let cones = [
+        SupportedConeT::ZeroConeT(m),
+        SupportedConeT::NonnegativeConeT(nv),
+    ];
+    let settings = DefaultSettings {
+        verbose: false,
+        tol_gap_abs: 1e-10,
+        tol_gap_rel: 1e-10,
+        tol_feas: 1e-10,
+        ..DefaultSettings::default()
+    };
+    let pm = CscMatrix::zeros((nv, nv));
+    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).ok()?;
+    solver.solve();
+    let solved = matches!(
+        solver.solution.status,
+        SolverStatus::Solved | SolverStatus::AlmostSolved
+    );
+    solved.then(|| solver.solution.x.clone())
+}
+
+/// The solution rounded to the grid `2^(e − SNAP_BITS)` (`2^e` the largest value's binade),
+/// negative values to zero.
+fn snapped(x: &[f64], polys: &[(Vec<usize>, Poly)]) -> ProductCert {
+    let largest = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let grid = if largest > 0.0 {
+        2f64.powi(largest.log2().floor() as i32 - SNAP_BITS)
+    } else {
+        1.0
+    };
+    let snap = |v: f64| ((v / grid).round() * grid).max(0.0);
+    ProductCert {
+        constant: snap(x[0]),
+        terms: polys
+            .iter()
+            .zip(&x[1..])
+            .map(|((s, _), &v)| (s.clone(), snap(v)))
+            .filter(|(_, v)| *v > 0.0)
+            .collect(),
+    }
+}
+
+/// The a-posteriori check: the identity recomputed exactly, the coefficients nonnegative,
+/// and a positive constant for a strict claim.
+pub fn check(p: &Poly, facts: &[Fact], cert: &ProductCert, strict: bool) -> bool {
+    let n = p.n_vars();
+    let signs_ok = cert.constant >= 0.0 && cert.terms.iter().all(|(_, c)| *c >= 0.0);
+    let strict_ok = !strict || cert.constant > 0.0;
+    let mut acc = Tracked::exact(&Poly::constant(cert.constant, n));
+    for (s, c) in &cert.terms {
+        if s.iter().any(|&i| i >= facts.len()) {
+            return false;
+        }
+        let Some(q) = product(facts, s, n) else {
+            return false;
+        };
+        acc.accumulate(&Tracked::exact(&q), *c);
+    }
+    signs_ok && strict_ok && acc.is_exact() && acc.value() == p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fact(poly: Poly) -> Fact {
+        Fact {
+            poly,
+            strict: false,
+            what: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_tanh_gap_is_a_sum_of_products_of_facts() {
+        // |b| − b·tanh = ½(|b| − b)(1 + tanh) + ½(|b| + b)(1 − tanh), variables (b, A, T).
+        let v = |i| Poly::var(i, 3);
+        let one = Poly::constant(1.0, 3);
+        let (b, a, t) = (v(0), v(1), v(2));
+        let facts = vec![
+            fact(a.sub(&b)),
+            fact(a.add(&b)),
+            fact(one.sub(&t)),
+            fact(one.add(&t)),
+        ];
+        let p = a.sub(&b.mul(&t));
+        let cert = certify(&p, &facts, false).expect("a certificate");
+        assert!(check(&p, &facts, &cert, false));
+        let mut bad = cert.clone();
+        bad.terms[0].1 *= 1.5;
+        assert!(!check(&p, &facts, &bad, false));
+        assert!(certify(&b.mul(&t), &facts, false).is_none());
+    }
+}

@@ -1,0 +1,143 @@
+//! Quadratic-form certificates: when every term of `p` has degree exactly 2 in a set `y` of
+//! variables, `p = yᵀ Q(z) y` with `Q` symmetric and polynomial in the other variables `z`;
+//! then `p >= 0` for every `y` as soon as `Q(z)` is positive semidefinite, i.e. all its
+//! principal minors are `>= 0` on the domain of `z`. This proves Young- and AM–GM-type
+//! inequalities whose zero set lies inside the domain, where floating-point certificates
+//! cannot have a margin. The minors are computed exactly (or not at all).
+
+use crate::poly::{Poly, Tracked};
+
+/// `p = yᵀ Q y`.
+#[derive(Clone, Debug)]
+pub struct QuadForm {
+    /// The variables of `y`.
+    pub y: Vec<usize>,
+    /// `Q`, symmetric, entries polynomials in the other variables.
+    pub q: Vec<Vec<Poly>>,
+}
+
+/// The most candidate variables searched for `y` (subsets are enumerated).
+const MAX_CANDIDATES: usize = 14;
+/// The largest `Q` whose minors are expanded.
+const MAX_DIM: usize = 6;
+
+/// The quadratic form of `p` in the largest set of variables that makes one, if any.
+pub fn find(p: &Poly) -> Option<QuadForm> {
+    let n = p.n_vars();
+    let terms: Vec<Vec<u32>> = p.terms().map(|(e, _)| e.to_vec()).collect();
+    let candidates: Vec<usize> = (0..n)
+        .filter(|&i| terms.iter().any(|e| e[i] > 0) && terms.iter().all(|e| e[i] <= 2))
+        .collect();
+    if candidates.is_empty() || candidates.len() > MAX_CANDIDATES || p.is_zero() {
+        return None;
+    }
+    let fits = |mask: usize| {
+        terms.iter().all(|e| {
+            let d: u32 = candidates
+                .iter()
+                .enumerate()
+                .filter(|(b, _)| mask >> b & 1 == 1)
+                .map(|(_, &i)| e[i])
+                .sum();
+            d == 2
+        })
+    };
+    let best = (1..1usize << candidates.len())
+        .filter(|&m| m.count_ones() as usize <= MAX_DIM && fits(m))
+        .max_by_key(|m| m.count_ones())?;
+    let y: Vec<usize> = candidates
+        .iter()
+        .enumerate()
+        .filter(|(b, _)| best >> b & 1 == 1)
+        .map(|(_, &i)| i)
+        .collect();
+    matrix(p, y)
+}
+
+/// Builds `Q` for the variables `y` (halving off-diagonal coefficients exactly).
+fn matrix(p: &Poly, y: Vec<usize>) -> Option<QuadForm> {
+    let n = p.n_vars();
+    let k = y.len();
+    let mut q = vec![vec![Poly::zero(n); k]; k];
+    for (e, c) in p.terms() {
+        let mut rest = e.to_vec();
+        let mut at = Vec::new();
+        for (a, &i) in y.iter().enumerate() {
+            at.extend(std::iter::repeat_n(a, e[i] as usize));
+            rest[i] = 0;
+        }
+        let (a, b) = (at[0], at[1]);
+        let half = c * 0.5;
+        let coef = if a == b {
+            c
+        } else if half * 2.0 == c {
+            half
+        } else {
+            return None;
+        };
+        let m = Poly::monomial(rest, coef);
+        q[a][b] = q[a][b].add(&m);
+        if a != b {
+            q[b][a] = q[b][a].add(&m);
+        }
+    }
+    Some(QuadForm { y, q })
+}
+
+impl QuadForm {
+    /// Every principal minor of `Q`, computed exactly; `None` when a step rounded.
+    pub fn principal_minors(&self) -> Option<Vec<Poly>> {
+        let k = self.q.len();
+        (1..1usize << k)
+            .map(|mask| {
+                let idx: Vec<usize> = (0..k).filter(|i| mask >> i & 1 == 1).collect();
+                let det = det(&self.q, &idx, &idx);
+                det.is_exact().then(|| det.value().clone())
+            })
+            .collect()
+    }
+}
+
+/// The determinant of the submatrix with the given rows and columns, by Laplace expansion
+/// along its first row.
+fn det(q: &[Vec<Poly>], rows: &[usize], cols: &[usize]) -> Tracked {
+    let n = q[0][0].n_vars();
+    if rows.len() == 1 {
+        return Tracked::exact(&q[rows[0]][cols[0]]);
+    }
+    let mut acc = Tracked::exact(&Poly::zero(n));
+    for (j, &col) in cols.iter().enumerate() {
+        if q[rows[0]][col].is_zero() {
+            continue;
+        }
+        let rest_cols: Vec<usize> = cols.iter().copied().filter(|&c| c != col).collect();
+        let sub = det(q, &rows[1..], &rest_cols);
+        let term = Tracked::exact(&q[rows[0]][col]).mul(&sub);
+        acc.accumulate(&term, if j % 2 == 0 { 1.0 } else { -1.0 });
+    }
+    acc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn young_inequality_is_a_psd_form() {
+        // γ²x² + 2γ·w·x·y + y² with Q = [[γ², γw], [γw, 1]], det = γ²(1 − w²).
+        let v = |i| Poly::var(i, 4);
+        let (g, w, x, y) = (v(0), v(1), v(2), v(3));
+        let p = &(&(&g.pow(2) * &x.pow(2)) + &(&(&g * &w) * &(&x * &y)).scale(2.0)) + &y.pow(2);
+        let f = find(&p).unwrap();
+        assert_eq!(f.y, vec![2, 3]);
+        let minors = f.principal_minors().unwrap();
+        let det = &g.pow(2) - &(&g.pow(2) * &w.pow(2));
+        assert_eq!(minors, vec![g.pow(2), Poly::constant(1.0, 4), det]);
+    }
+
+    #[test]
+    fn a_cubic_is_not_a_form() {
+        let x = Poly::var(0, 1);
+        assert!(find(&(&x.pow(3) + &x)).is_none());
+    }
+}

@@ -1,0 +1,485 @@
+//! Verifying the claims of a spec: one [`ClaimReport`] per claim and set of parameter
+//! values, a terminal table, JSON, and the test hooks.
+//!
+//! A claim that uses the spec's parameters is verified once per distinct set of the values
+//! it uses across the followers (the report names the followers); a claim over its own
+//! variables only is verified once.
+//!
+//! For the CLI: [`run_cli`]. For a generated test (one per claim, e.g. from a `certify!`
+//! macro): [`check_claim`], which fails with the report line and the breaking point when
+//! the verdict does not meet the claim's `expect`.
+
+use crate::claim::{self, Problem, Settings, Status, Verdict};
+use aftc_core::spec::{Claim, Expect, Spec};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// The verdict on one claim instance, with what the claim says.
+#[derive(Clone, Debug, Serialize)]
+pub struct ClaimReport {
+    /// The claim's position in the spec's `[[claims]]`.
+    pub index: usize,
+    /// The equation number.
+    pub eq: String,
+    /// The claim's name.
+    pub name: String,
+    /// `lhs rel rhs` as written.
+    pub statement: String,
+    /// The domain as written, one `var ∈ interval` per variable.
+    pub domain: Vec<String>,
+    /// The assumptions as written.
+    pub assume: Vec<String>,
+    /// The claim's note.
+    pub note: String,
+    /// `holds`, `fails` or `unknown`.
+    pub expect: String,
+    /// Whether `sampled` is enough for `holds`.
+    pub sampled_is_enough: bool,
+    /// The followers whose parameter values this instance uses (empty: no parameters used).
+    pub followers: Vec<u32>,
+    /// The domain's variables, in the order of the points in the verdict.
+    pub variables: Vec<String>,
+    /// The methods used.
+    pub method: String,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// Wall time, milliseconds.
+    pub millis: f64,
+}
+
+/// Every claim of a spec.
+#[derive(Clone, Debug, Serialize)]
+pub struct SpecReport {
+    /// The spec's name.
+    pub spec: String,
+    /// One report per claim instance.
+    pub claims: Vec<ClaimReport>,
+    /// Wall time, milliseconds.
+    pub millis: f64,
+}
+
+fn expect_name(e: Expect) -> &'static str {
+    match e {
+        Expect::Holds => "holds",
+        Expect::Fails => "fails",
+        Expect::Unknown => "unknown",
+    }
+}
+
+/// The followers of an instance and the parameter values it uses (all parameters).
+type Instance = (Vec<u32>, Vec<f64>);
+
+/// The sets of parameter values `claim` needs: `(followers, values)`, one per distinct set.
+fn instances(spec: &Spec, claim: &Claim) -> Result<Vec<Instance>, String> {
+    let table = spec.param_table(None, &[]).map_err(|e| e.to_string())?;
+    let mut roots = vec![claim.lhs, claim.rhs];
+    roots.extend(claim.domain.iter().flat_map(|(_, b)| [b.lo, b.hi]));
+    roots.extend(claim.assume.iter().flat_map(|&(l, _, r)| [l, r]));
+    let dom: Vec<_> = claim.domain.iter().map(|(s, _)| *s).collect();
+    let used: Vec<usize> = claim::inline::free_symbols(&spec.graph, &roots)
+        .iter()
+        .filter(|s| !dom.contains(s))
+        .filter_map(|s| spec.params.iter().position(|p| p.sym == *s))
+        .collect();
+    let mut out: Vec<(Vec<u32>, Vec<f64>, Vec<f64>)> = Vec::new();
+    for (f, vals) in table.values.iter().enumerate() {
+        let key: Vec<f64> = used.iter().map(|&i| vals[i]).collect();
+        match out.iter_mut().find(|(_, k, _)| *k == key) {
+            Some(inst) => inst.0.push(spec.followers[f]),
+            None => out.push((vec![spec.followers[f]], key, vals.clone())),
+        }
+    }
+    if used.is_empty() {
+        out.iter_mut().for_each(|inst| inst.0.clear());
+    }
+    Ok(out.into_iter().map(|(f, _, v)| (f, v)).collect())
+}
+
+/// The report of one instance of claim `index`.
+fn report(
+    spec: &Spec,
+    index: usize,
+    instance: (Vec<u32>, Vec<String>),
+    verdict: Verdict,
+    millis: f64,
+) -> ClaimReport {
+    let claim = &spec.claims[index];
+    let g = &spec.graph;
+    ClaimReport {
+        index,
+        eq: claim.eq.clone(),
+        name: claim.name.clone(),
+        statement: claim.text.clone(),
+        domain: claim
+            .domain
+            .iter()
+            .map(|(v, b)| format!("{} ∈ {}", g.name(*v), b.text))
+            .collect(),
+        assume: claim
+            .assume
+            .iter()
+            .map(|&(l, r, h)| format!("{} {} {}", g.print(l), r.symbol(), g.print(h)))
+            .collect(),
+        note: claim.note.clone(),
+        expect: expect_name(claim.expect).into(),
+        sampled_is_enough: claim.sampled_is_enough,
+        followers: instance.0,
+        variables: instance.1,
+        method: verdict.method(),
+        verdict,
+        millis,
+    }
+}
+
+/// Verifies claim `index` of `spec`, once per set of parameter values it uses.
+pub fn verify_claim(spec: &Spec, index: usize, s: &Settings) -> Vec<ClaimReport> {
+    let claim = &spec.claims[index];
+    let insts = match instances(spec, claim) {
+        Ok(i) => i,
+        Err(e) => {
+            let no_instance = (Vec::new(), Vec::new());
+            return vec![report(
+                spec,
+                index,
+                no_instance,
+                claim::inconclusive(e),
+                0.0,
+            )];
+        }
+    };
+    insts
+        .into_iter()
+        .map(|(followers, values)| {
+            let start = Instant::now();
+            let (names, verdict) = match Problem::new(spec, claim, &values) {
+                Ok(mut p) => (
+                    p.domain.names(),
+                    claim::run(&mut p, s, claim.sampled_is_enough),
+                ),
+                Err(e) => (Vec::new(), claim::inconclusive(e)),
+            };
+            let millis = start.elapsed().as_secs_f64() * 1e3;
+            report(spec, index, (followers, names), verdict, millis)
+        })
+        .collect()
+}
+
+/// Verifies every claim whose equation number is `filter` or whose name contains it, the
+/// claims in parallel (rayon); `progress` is called with each claim's label as it starts.
+pub fn verify_spec(
+    spec: &Spec,
+    filter: Option<&str>,
+    s: &Settings,
+    progress: &(dyn Fn(&str) + Sync),
+) -> SpecReport {
+    let start = Instant::now();
+    let chosen: Vec<usize> = (0..spec.claims.len())
+        .filter(|&i| {
+            let c = &spec.claims[i];
+            filter.is_none_or(|f| c.eq == f || c.name.to_lowercase().contains(&f.to_lowercase()))
+        })
+        .collect();
+    let per_claim: Vec<Vec<ClaimReport>> = chosen
+        .par_iter()
+        .map(|&i| {
+            let c = &spec.claims[i];
+            progress(&format!("({}) {}", c.eq, c.name));
+            verify_claim(spec, i, s)
+        })
+        .collect();
+    SpecReport {
+        spec: spec.name.clone(),
+        claims: per_claim.into_iter().flatten().collect(),
+        millis: start.elapsed().as_secs_f64() * 1e3,
+    }
+}
+
+/// Whether the verdict meets the claim's `expect`: `holds` needs `certified` (or `sampled`
+/// where the claim allows it), `fails` needs `falsified`, `unknown` accepts anything. The
+/// error is the report line with its details (the counterexample, the reason).
+pub fn expectation_met(r: &ClaimReport) -> Result<(), String> {
+    if meets(r) {
+        return Ok(());
+    }
+    Err(format!(
+        "claim ({}) {}: expected `{}`, found `{}`\n{}\n{}",
+        r.eq,
+        r.name,
+        r.expect,
+        r.verdict.status.name(),
+        r.line(),
+        r.details()
+    ))
+}
+
+fn meets(r: &ClaimReport) -> bool {
+    let st = r.verdict.status;
+    match r.expect.as_str() {
+        "holds" => st == Status::Certified || (st == Status::Sampled && r.sampled_is_enough),
+        "fails" => st == Status::Falsified,
+        _ => true,
+    }
+}
+
+/// For a generated test: loads the spec `spec_text` (named `file` in errors), verifies its
+/// claim `index` with default settings, and returns the report lines when every instance
+/// meets the claim's expectation, else the failure message of [`expectation_met`].
+///
+/// # Errors
+/// The spec does not load, there is no claim `index`, or an expectation is not met.
+pub fn check_claim(spec_text: &str, file: &str, index: usize) -> Result<String, String> {
+    let spec = Spec::parse(spec_text, file).map_err(|e| e.to_string())?;
+    if index >= spec.claims.len() {
+        return Err(format!(
+            "{file} has {} claims, no claim {index}",
+            spec.claims.len()
+        ));
+    }
+    let reports = verify_claim(&spec, index, &Settings::default());
+    let mut out = String::new();
+    for r in &reports {
+        expectation_met(r)?;
+        out.push_str(&r.details());
+    }
+    Ok(out)
+}
+
+/// For the CLI's `aftc verify`: verifies the claims of `spec` (those matching
+/// `claim_filter`, see [`verify_spec`]) with default settings, calling `progress` with each
+/// claim's name before it runs. Returns the printed report (the table with details, or
+/// pretty JSON of [`SpecReport`] when `json`) and whether every expectation is met.
+pub fn run_cli(
+    spec: &Spec,
+    claim_filter: Option<&str>,
+    json: bool,
+    progress: &(dyn Fn(&str) + Sync),
+) -> (String, bool) {
+    let report = verify_spec(spec, claim_filter, &Settings::default(), progress);
+    let met = report.all_met();
+    let text = if json {
+        serde_json::to_string_pretty(&report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    } else {
+        report.table()
+    };
+    (text, met)
+}
+
+impl SpecReport {
+    /// Whether every claim meets its expectation.
+    pub fn all_met(&self) -> bool {
+        self.claims.iter().all(meets)
+    }
+
+    /// The terminal table, then each claim's details.
+    pub fn table(&self) -> String {
+        let mut out = format!(
+            "{:<7} {:<34} {:<13} {:<28} {:>8}  {}\n",
+            "eq", "claim", "status", "method", "ms", "evidence"
+        );
+        for c in &self.claims {
+            let _ = writeln!(out, "{}", c.line());
+        }
+        let met = self.claims.iter().filter(|c| meets(c)).count();
+        let _ = writeln!(
+            out,
+            "{met}/{} claims meet their expectation; {:.0} ms\n",
+            self.claims.len(),
+            self.millis
+        );
+        for c in &self.claims {
+            out.push_str(&c.details());
+        }
+        out
+    }
+}
+
+fn trunc(s: &str, n: usize) -> String {
+    if s.chars().count() <= n {
+        s.to_string()
+    } else {
+        format!("{}…", s.chars().take(n - 1).collect::<String>())
+    }
+}
+
+impl ClaimReport {
+    /// One line of the table.
+    pub fn line(&self) -> String {
+        let mut name = self.name.clone();
+        if !self.followers.is_empty() {
+            name = format!(
+                "{name} [{}]",
+                self.followers
+                    .iter()
+                    .map(u32::to_string)
+                    .collect::<Vec<_>>()
+                    .join(",")
+            );
+        }
+        let mark = if meets(self) { "" } else { " (!)" };
+        format!(
+            "{:<7} {:<34} {:<13} {:<28} {:>8.1}  {}",
+            format!("({})", self.eq),
+            trunc(&name, 34),
+            format!("{}{mark}", self.verdict.status.name()),
+            trunc(&self.method, 28),
+            self.millis,
+            self.evidence()
+        )
+    }
+
+    /// The evidence in a few words.
+    pub fn evidence(&self) -> String {
+        let v = &self.verdict;
+        if let Some(c) = &v.counterexample {
+            return format!("counterexample, margin {:.3e}", c.margin);
+        }
+        if v.status == Status::Certified {
+            return v
+                .proofs
+                .iter()
+                .map(proof_summary)
+                .collect::<Vec<_>>()
+                .join("; ");
+        }
+        v.samples.as_ref().map_or_else(String::new, |s| {
+            format!("{} samples, worst margin {:.3e}", s.n, s.worst_margin)
+        })
+    }
+
+    /// The claim, its domain, and the full evidence (counterexample, proofs, reason).
+    pub fn details(&self) -> String {
+        let v = &self.verdict;
+        let mut out = format!(
+            "({}) {}: {}\n  statement: {}\n  domain: {}\n",
+            self.eq,
+            self.name,
+            v.status.name(),
+            self.statement,
+            self.domain.join(", ")
+        );
+        if !self.assume.is_empty() {
+            let _ = writeln!(out, "  assuming: {}", self.assume.join(", "));
+        }
+        if let Some(c) = &v.counterexample {
+            let (at, l, r, m) = (self.point_text(&c.point), c.lhs, c.rhs, c.margin);
+            let _ = writeln!(
+                out,
+                "  breaks at: {at}\n  lhs = {l:e}, rhs = {r:e}, margin = {m:e}"
+            );
+        }
+        for p in &v.proofs {
+            let _ = writeln!(out, "  proof: {}", proof_detail(p));
+        }
+        if let Some(b) = &v.certified_box {
+            let _ = writeln!(
+                out,
+                "  certified on the box (not the whole domain): {}",
+                b.join(", ")
+            );
+        }
+        if let Some(s) = &v.samples {
+            let _ = writeln!(out, "  samples: {}", self.samples_text(s));
+        }
+        if let Some(r) = &v.reason {
+            let _ = writeln!(out, "  not certified: {r}");
+        }
+        out
+    }
+
+    /// `name = value, …` for a point of the domain.
+    fn point_text(&self, x: &[f64]) -> String {
+        let at: Vec<String> = self
+            .variables
+            .iter()
+            .zip(x)
+            .map(|(n, v)| format!("{n} = {v:?}"))
+            .collect();
+        at.join(", ")
+    }
+
+    fn samples_text(&self, s: &claim::SampleSummary) -> String {
+        let mut out = format!("{}, worst margin {:e}", s.n, s.worst_margin);
+        if s.worst_margin < 0.0 {
+            out.push_str(" (not a confirmed violation)");
+        }
+        if s.infeasible > 0 {
+            let _ = write!(out, "; {} outside the assumptions", s.infeasible);
+        }
+        if let Some(x) = &s.nonfinite_point {
+            let n = s.nonfinite;
+            let _ = write!(
+                out,
+                "; {n} not finite in f64 (excluded), e.g. at {}",
+                self.point_text(x)
+            );
+        }
+        out
+    }
+}
+
+fn proof_summary(p: &claim::Proof) -> String {
+    use claim::Proof as P;
+    match p {
+        P::Sign { facts, .. } => format!("exact, {} facts", facts.len()),
+        P::FactProducts { products, .. } => format!("{products} products of facts, exact"),
+        P::QuadraticForm { y, minors, .. } => {
+            format!("yᵀQy in ({}), {minors} minors >= 0", y.join(", "))
+        }
+        P::Certificate {
+            method,
+            size,
+            margin,
+            residual_bound,
+            ..
+        } => {
+            format!(
+                "{method}: {size} values, margin {margin:.2e}, residual <= {residual_bound:.1e}"
+            )
+        }
+        P::BranchAndBound { boxes, min_lower } => {
+            format!("{boxes} boxes, min lower {min_lower:.2e}")
+        }
+    }
+}
+
+fn proof_detail(p: &claim::Proof) -> String {
+    use claim::Proof as P;
+    match p {
+        P::Sign { piece, facts } => {
+            format!("sign analysis of the {piece}, from: {}", facts.join("; "))
+        }
+        P::FactProducts { products, facts } => {
+            format!(
+                "a nonnegative combination of {products} products of: {}",
+                facts.join("; ")
+            )
+        }
+        P::QuadraticForm { y, minors, facts } => {
+            format!(
+                "quadratic form in ({}), its {minors} principal minors >= 0 from: {}",
+                y.join(", "),
+                facts.join("; ")
+            )
+        }
+        P::Certificate {
+            method,
+            size,
+            pieces,
+            degree,
+            n_vars,
+            margin,
+            residual_bound,
+            min_eigenvalue,
+            exact,
+        } => format!(
+            "{method} certificate ({size} values, {pieces} pieces) of a degree-{degree} polynomial in {n_vars} variables, checked: margin {margin:e}, residual bound {residual_bound:e}{}{}",
+            min_eigenvalue.map_or(String::new(), |e| format!(", min eigenvalue >= {e:e}")),
+            if *exact { ", exact identity" } else { "" }
+        ),
+        P::BranchAndBound { boxes, min_lower } => {
+            format!("interval branch-and-bound, {boxes} boxes, smallest lower bound {min_lower:e}")
+        }
+    }
+}

@@ -1,0 +1,316 @@
+//! Self-tests of the claim verifier: false claims come out `falsified` with a point that
+//! breaks them when re-evaluated by hand, true ones `certified`, a corrupted certificate is
+//! rejected by the a-posteriori check, and ill-posed claims are `inconclusive` with the reason.
+
+use aftc_core::spec::Spec;
+use aftc_verify::check;
+use aftc_verify::claim::{Proof, Settings, Status};
+use aftc_verify::sos::{CertBody, Method};
+use aftc_verify::verify::{ClaimReport, check_claim, expectation_met, verify_claim, verify_spec};
+
+/// A minimal spec (one follower, a first-order plant) to which claims are appended.
+const HEAD: &str = r#"
+[meta]
+name = "selftest"
+title = "verifier self-tests"
+source = "aftc-verify tests"
+
+[formation]
+followers = [1]
+follows = { 1 = 0 }
+
+[params]
+k = 2.0
+kappa = 0.25
+
+[functions]
+barrier = { args = ["s", "s_hi", "s_lo"], body = "s*s_hi*s_lo/((s_hi - s)*(s + s_lo))" }
+
+[reference]
+x = "0"
+
+[plant.leader]
+x_j = "x"
+
+[plant.states]
+x = { init = "0", rate = "u" }
+
+[controller]
+measures = ["x"]
+
+[controller.outputs]
+u = { body = "-k*x" }
+"#;
+
+fn text(claims: &str) -> String {
+    format!("{HEAD}\n{claims}")
+}
+
+fn spec(claims: &str) -> Spec {
+    Spec::parse(&text(claims), "selftest.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The report of the spec's only claim (one instance).
+fn report_with(claims: &str, s: &Settings) -> (Spec, ClaimReport) {
+    let sp = spec(claims);
+    let mut r = verify_claim(&sp, 0, s);
+    assert_eq!(r.len(), 1);
+    (sp, r.remove(0))
+}
+
+fn report(claims: &str) -> (Spec, ClaimReport) {
+    report_with(claims, &Settings::default())
+}
+
+/// Re-evaluates both sides at the counterexample with `Graph::eval` of the claim as written
+/// (parameters at the instance's follower) and checks that the relation fails there.
+fn assert_breaks(sp: &Spec, r: &ClaimReport) {
+    assert_eq!(r.verdict.status, Status::Falsified, "{}", r.details());
+    let c = r.verdict.counterexample.as_ref().unwrap();
+    let claim = &sp.claims[r.index];
+    let follower = r
+        .followers
+        .first()
+        .and_then(|&f| sp.follower_index(f))
+        .unwrap_or(0);
+    let params = sp.param_table(None, &[]).unwrap().values[follower].clone();
+    let env = |s| {
+        r.variables
+            .iter()
+            .position(|n| sp.graph.lookup(n) == Some(s))
+            .map(|i| c.point[i])
+            .or_else(|| sp.params.iter().position(|p| p.sym == s).map(|i| params[i]))
+    };
+    let (lhs, rhs) = (
+        sp.graph.eval(claim.lhs, &env),
+        sp.graph.eval(claim.rhs, &env),
+    );
+    assert!(lhs.is_finite() && rhs.is_finite(), "{lhs} {rhs}");
+    assert!(
+        !claim.rel.holds(lhs, rhs),
+        "the point does not break the claim: {lhs} vs {rhs}"
+    );
+    assert_eq!((lhs, rhs), (c.lhs, c.rhs));
+}
+
+const FORTY_FOUR: &str = r#"
+lhs = "-lam*s^2*sh*sl*(sh*sl + s^2)/((sh - s)^2*(s + sl)^2)"
+rhs = "-lam*barrier(s, sh, sl)^2"
+domain = { lam = "(0, 10]", sh = "(0, 10]", sl = "(0, 10]", s = "(-sl, sh)" }
+"#;
+
+#[test]
+fn reversed_44_is_falsified() {
+    let (sp, r) = report(&format!(
+        "[[claims]]\neq = \"44r\"\nrel = \">=\"\n{FORTY_FOUR}"
+    ));
+    assert_breaks(&sp, &r);
+}
+
+#[test]
+fn tanh_fact_with_a_quarter_is_falsified() {
+    for domain in [
+        r#"{ b = "[-10, 10]", chi = "[0.1, 10]" }"#,
+        r#"{ b = "(-inf, inf)", chi = "(0, inf)" }"#,
+    ] {
+        let (sp, r) = report(&format!(
+            "[[claims]]\neq = \"tanh\"\nlhs = \"abs(b) - b*tanh(b/chi)\"\nrhs = \"kappa*chi\"\ndomain = {domain}\n"
+        ));
+        assert_breaks(&sp, &r);
+        let c = r.verdict.counterexample.as_ref().unwrap();
+        let y = c.point[0] / c.point[1];
+        assert!(
+            (0.2..1.5).contains(&y),
+            "y(1 − tanh y) > 1/4 only near y = 0.64: {y}"
+        );
+    }
+}
+
+#[test]
+fn polynomial_negative_inside_its_box_is_falsified() {
+    let (sp, r) = report(
+        "[[claims]]\neq = \"p\"\nlhs = \"x^4 - 2*x^2 + 0.9\"\nrel = \">=\"\nrhs = \"0\"\ndomain = { x = \"[-2, 2]\" }\n",
+    );
+    assert_breaks(&sp, &r);
+    let x = r.verdict.counterexample.as_ref().unwrap().point[0];
+    assert!((0.7..1.3).contains(&x.abs()), "{x}");
+}
+
+#[test]
+fn true_claims_are_certified() {
+    let claims = [
+        ("x^4 - 2*x^2 + 1", "0", r#"{ x = "[-2, 2]" }"#, "bernstein"),
+        (
+            "(x + y)^2/4",
+            "x*y",
+            r#"{ x = "[0, 4]", y = "[0, 4]" }"#,
+            "quadratic form",
+        ),
+    ];
+    for (lhs, rhs, domain, method) in claims {
+        let (_, r) = report(&format!(
+            "[[claims]]\neq = \"t\"\nlhs = \"{lhs}\"\nrel = \">=\"\nrhs = \"{rhs}\"\ndomain = {domain}\n"
+        ));
+        assert_eq!(r.verdict.status, Status::Certified, "{}", r.details());
+        assert_eq!(r.method, method, "{}", r.details());
+    }
+    let (_, r) = report(&format!("[[claims]]\neq = \"44\"\n{FORTY_FOUR}"));
+    assert_eq!(
+        (r.verdict.status, r.method.as_str()),
+        (Status::Certified, "sign analysis")
+    );
+    assert_eq!(
+        r.verdict.certified_box, None,
+        "open ends are handled exactly"
+    );
+}
+
+/// Settings that skip the exact analysis and try only `method`.
+fn only(method: Method) -> Settings {
+    Settings {
+        structural: false,
+        methods: vec![method],
+        ..Settings::default()
+    }
+}
+
+#[test]
+fn solver_certificates_are_found_and_checked() {
+    let am_gm = "[[claims]]\neq = \"amgm\"\nlhs = \"(x + y)^2/4\"\nrel = \">=\"\nrhs = \"x*y\"\ndomain = { x = \"[0, 4]\", y = \"[0, 4]\" }\n";
+    let (_, r) = report_with(am_gm, &only(Method::Sdsos));
+    assert_eq!(r.verdict.status, Status::Certified, "{}", r.details());
+    assert!(
+        matches!(&r.verdict.proofs[..], [Proof::Certificate { method, .. }] if method == "sdsos")
+    );
+    let (_, r) = report_with(am_gm, &only(Method::Bernstein));
+    assert_eq!(
+        r.verdict.status,
+        Status::Inconclusive,
+        "zeros on the diagonal: {}",
+        r.details()
+    );
+    let positive = "[[claims]]\neq = \"q\"\nlhs = \"x^2 + x*y + y^2 - x + 1\"\nrel = \">\"\nrhs = \"0\"\ndomain = { x = \"[-1, 2]\", y = \"[-1.5, 0.5]\" }\n";
+    let lp = Settings {
+        degree: 8,
+        ..only(Method::Handelman)
+    };
+    let (_, r) = report_with(positive, &lp);
+    assert_eq!(r.verdict.status, Status::Certified, "{}", r.details());
+    assert!(
+        matches!(&r.verdict.proofs[..], [Proof::Certificate { method, margin, .. }] if method == "handelman" && *margin > 0.0)
+    );
+}
+
+#[cfg(feature = "sdp")]
+#[test]
+fn full_sos_certifies_am_gm_on_a_non_square_box() {
+    let am_gm = "[[claims]]\neq = \"amgm\"\nlhs = \"(x + y)^2/4\"\nrel = \">=\"\nrhs = \"x*y\"\ndomain = { x = \"[0, 2]\", y = \"[0, 3]\" }\n";
+    let (_, r) = report_with(am_gm, &only(Method::Sos));
+    assert_eq!(r.verdict.status, Status::Certified, "{}", r.details());
+    let (_, r) = report_with(am_gm, &only(Method::Sdsos));
+    assert_eq!(r.verdict.status, Status::Inconclusive, "{}", r.details());
+}
+
+#[test]
+fn a_corrupted_certificate_is_rejected() {
+    let well = "[[claims]]\neq = \"w\"\nlhs = \"x^4 - 2*x^2 + 1\"\nrel = \">=\"\nrhs = \"0\"\ndomain = { x = \"[-2, 2]\" }\n";
+    let (_, r) = report_with(well, &only(Method::Bernstein));
+    assert_eq!(r.verdict.status, Status::Certified, "{}", r.details());
+    let cert = &r.verdict.certificates[0];
+    assert!(check::check(&cert.poly, &cert.bx, cert, false).is_ok());
+    let mut bad = cert.clone();
+    let CertBody::Bernstein { patches } = &mut bad.body else {
+        panic!("{:?}", bad.body)
+    };
+    patches[0].coeffs[1] += 0.5;
+    assert!(check::check(&bad.poly, &bad.bx, &bad, false).is_err());
+}
+
+#[test]
+fn an_unbounded_domain_is_inconclusive_with_the_reason() {
+    let (_, r) = report(
+        "[[claims]]\neq = \"u\"\nlhs = \"x^4 - 2*x^2 + 1\"\nrel = \">=\"\nrhs = \"0\"\ndomain = { x = \"(-inf, inf)\" }\n",
+    );
+    assert_eq!(r.verdict.status, Status::Inconclusive, "{}", r.details());
+    let reason = r.verdict.reason.as_deref().unwrap_or("");
+    assert!(reason.contains("unbounded domain"), "{reason}");
+}
+
+#[test]
+fn open_ends_are_certified_exactly_or_on_a_stated_box() {
+    let (_, r) = report(
+        "[[claims]]\neq = \"o\"\nlhs = \"x\"\nrel = \"<\"\nrhs = \"1\"\ndomain = { x = \"(0, 1)\" }\n",
+    );
+    assert_eq!(
+        (r.verdict.status, r.verdict.certified_box.clone()),
+        (Status::Certified, None)
+    );
+    let (_, r) = report(
+        "[[claims]]\neq = \"e\"\nlhs = \"exp(x)\"\nrel = \">\"\nrhs = \"x\"\ndomain = { x = \"(0, 1)\" }\n",
+    );
+    assert_eq!(r.verdict.status, Status::Certified, "{}", r.details());
+    let shrunk = r.verdict.certified_box.clone().unwrap_or_default();
+    assert!(
+        shrunk.iter().any(|b| b.contains("[0.000001, 0.999999]")),
+        "{shrunk:?}"
+    );
+}
+
+#[test]
+fn assumptions_bound_the_domain() {
+    let young = r#"[[claims]]
+eq = "y"
+lhs = "-za*adot"
+rhs = "gam*za^2/2 + abar^2/(2*gam)"
+domain = { za = "[-10, 10]", adot = "[-10, 10]", abar = "[0, 10]", gam = "(0, 10]" }
+"#;
+    let (sp, r) = report(young);
+    assert_breaks(&sp, &r);
+    let (_, r) = report(&format!("{young}assume = [\"abs(adot) <= abar\"]\n"));
+    assert_eq!(r.verdict.status, Status::Certified, "{}", r.details());
+}
+
+#[test]
+fn check_claim_fails_with_the_breaking_point() {
+    let claims = format!(
+        "[[claims]]\neq = \"44\"\nexpect = \"holds\"\n{FORTY_FOUR}\n[[claims]]\neq = \"44r\"\nexpect = \"holds\"\nrel = \">=\"\n{FORTY_FOUR}\n[[claims]]\neq = \"44f\"\nexpect = \"fails\"\nrel = \">=\"\n{FORTY_FOUR}"
+    );
+    let t = text(&claims);
+    assert!(check_claim(&t, "selftest.toml", 0).is_ok());
+    let e = check_claim(&t, "selftest.toml", 1).unwrap_err();
+    assert!(
+        e.contains("expected `holds`, found `falsified`") && e.contains("breaks at: lam = "),
+        "{e}"
+    );
+    assert!(check_claim(&t, "selftest.toml", 2).is_ok());
+    assert!(check_claim(&t, "selftest.toml", 3).is_err());
+}
+
+#[test]
+fn reports_serialize_and_tabulate() {
+    let sp = spec(&format!(
+        "[[claims]]\neq = \"44\"\nexpect = \"fails\"\n{FORTY_FOUR}"
+    ));
+    let r = verify_spec(&sp, None, &Settings::default(), &|_| {});
+    assert!(!r.all_met() && expectation_met(&r.claims[0]).is_err());
+    let json = serde_json::to_string(&r).unwrap();
+    assert!(
+        json.contains(r#""status":"certified""#) && json.contains(r#""kind":"sign""#),
+        "{json}"
+    );
+    assert!(r.table().contains("certified (!)"), "{}", r.table());
+}
+
+#[test]
+fn the_paper_claims_expected_to_fail_break_at_their_points() {
+    let sp = Spec::default_spec().unwrap();
+    let fails: Vec<usize> = (0..sp.claims.len())
+        .filter(|&i| sp.claims[i].expect == aftc_core::spec::Expect::Fails)
+        .collect();
+    assert!(fails.len() >= 4, "{fails:?}");
+    for i in fails {
+        for r in verify_claim(&sp, i, &Settings::default()) {
+            assert_breaks(&sp, &r);
+        }
+    }
+}
