@@ -275,7 +275,7 @@ impl SpecReport {
     /// The terminal table, then each claim's details.
     pub fn table(&self) -> String {
         let mut out = format!(
-            "{:<7} {:<34} {:<13} {:<28} {:>8}  {}\n",
+            "{:<7} {:<50} {:<13} {:<22} {:>8}  {}\n",
             "eq", "claim", "status", "method", "ms", "evidence"
         );
         for c in &self.claims {
@@ -319,11 +319,11 @@ impl ClaimReport {
         }
         let mark = if meets(self) { "" } else { " (!)" };
         format!(
-            "{:<7} {:<34} {:<13} {:<28} {:>8.1}  {}",
+            "{:<7} {:<50} {:<13} {:<22} {:>8.1}  {}",
             format!("({})", self.eq),
-            trunc(&name, 34),
+            trunc(&name, 50),
             format!("{}{mark}", self.verdict.status.name()),
-            trunc(&self.method, 28),
+            trunc(&self.method, 22),
             self.millis,
             self.evidence()
         )

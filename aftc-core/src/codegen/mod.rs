@@ -395,7 +395,7 @@ fn block(prog: &Program, b: &BlockProgram) -> String {
     );
     let _ = writeln!(
         s,
-        "#[must_use]\n#[allow(unused_variables)]\npub fn {name}(p: &Params, i: &{ty}In) -> {ty}Out {{"
+        "#[must_use]\n#[inline]\n#[allow(unused_variables)]\npub fn {name}(p: &Params, i: &{ty}In) -> {ty}Out {{"
     );
     for l in lets {
         let _ = writeln!(s, "{l}");
