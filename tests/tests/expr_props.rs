@@ -27,6 +27,7 @@ use aftc_core::expr::ast::{Ast, AstKind, BinOp};
 use aftc_core::expr::lower::lower_str;
 use aftc_core::expr::parse::parse_expr;
 use aftc_core::expr::{Builtin, Callee, Graph, Id, Node};
+use aftc_tests::proptest_config as config;
 use num_dual::{Dual64, DualNum};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -479,20 +480,6 @@ fn check(text: &str, pts: &[(f64, f64)]) -> Result<usize, TestCaseError> {
         }
     }
     Ok(used)
-}
-
-/// `cases` proptest cases (or `AFTC_FUZZ_CASES` of them, for a longer local run), no
-/// failure persistence (the failing input is printed).
-fn config(cases: u32) -> ProptestConfig {
-    let cases = std::env::var("AFTC_FUZZ_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(cases);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
 }
 
 proptest! {

@@ -15,6 +15,7 @@ use aftc_core::expr::lower::lower_str;
 use aftc_core::expr::parse::{parse_condition, parse_expr, parse_interval};
 use aftc_core::program::Program;
 use aftc_core::spec::{LI2023, Spec, SpecError};
+use aftc_tests::proptest_config as config;
 use proptest::prelude::*;
 use proptest::sample::Index;
 use proptest::test_runner::TestCaseError;
@@ -368,20 +369,6 @@ fn toml_document() -> impl Strategy<Value = String> {
     let table = (section, proptest::collection::vec(entry, 0..5))
         .prop_map(|(s, es)| format!("[{s}]\n{}", es.join("\n")));
     proptest::collection::vec(table, 0..8).prop_map(|ts| ts.join("\n"))
-}
-
-/// `cases` proptest cases (or `AFTC_FUZZ_CASES` of them, for a longer local run), no
-/// failure persistence (the failing input is printed).
-fn config(cases: u32) -> ProptestConfig {
-    let cases = std::env::var("AFTC_FUZZ_CASES")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(cases);
-    ProptestConfig {
-        cases,
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    }
 }
 
 proptest! {

@@ -52,36 +52,34 @@ pub fn run(
     let mut breaks = lp.faults.switches(settings.t_end);
     breaks.retain(|&b| b > 0.0 && b < settings.t_end);
     breaks.push(settings.t_end);
-    let mut run = Run {
-        trace: Default::default(),
-        summary: Default::default(),
-        stop: None,
-        t: 0.0,
-        x: Vec::new(),
-        steps: 0,
-        rejected: 0,
-        evals: 0,
+    let mut d = Driver {
+        st,
+        breaks,
+        settings,
+        obs,
+        progress,
+        next_out: 0.0,
+        run: Run {
+            trace: Default::default(),
+            summary: Default::default(),
+            stop: None,
+            t: 0.0,
+            x: Vec::new(),
+            steps: 0,
+            rejected: 0,
+            evals: 0,
+        },
     };
     let result = match settings.integrator {
-        Integrator::Rk4 { dt } => rk4(
-            &mut st, &mut x, dt, &breaks, settings, obs, progress, &mut run,
-        ),
-        Integrator::Dopri5 { rtol, atol, h_max } => dopri5(
-            &mut st,
-            &mut x,
-            (rtol, atol, h_max),
-            &breaks,
-            settings,
-            obs,
-            progress,
-            &mut run,
-        ),
+        Integrator::Rk4 { dt } => d.rk4(&mut x, dt),
+        Integrator::Dopri5 { rtol, atol, h_max } => d.dopri5(&mut x, (rtol, atol, h_max)),
     };
+    let mut run = d.run;
     if let Err(stop) = result {
         run.stop = Some(stop);
     }
     run.x = x;
-    run.evals = st.evals;
+    run.evals = d.st.evals;
     Ok(run)
 }
 
@@ -95,23 +93,34 @@ fn obs_initial_violation(obs: &mut Observer<'_>, x: &[f64], s: &Scratch) -> Opti
     ))
 }
 
-/// Observes at `t` (the scratch holds the evaluation at `(t, x)`), with a trace row when
-/// `t` reaches the next output time.
-fn record(
-    obs: &mut Observer<'_>,
-    t: f64,
-    x: &[f64],
-    s: &Scratch,
-    next_out: &mut f64,
-    every: f64,
-    progress: &mut dyn FnMut(f64),
-) {
-    let row = t >= *next_out - EPS * every;
-    if row {
-        *next_out += every;
-        progress(t);
+/// What both integrators drive: the loop's state, the breaks, and the recording.
+struct Driver<'a, 'o, 'c, 'p> {
+    st: State<'a, 'a>,
+    /// Fault switches inside the horizon, then the horizon itself.
+    breaks: Vec<f64>,
+    settings: &'a Settings,
+    obs: &'o mut Observer<'c>,
+    progress: &'p mut dyn FnMut(f64),
+    /// The next time a trace row is due, seconds.
+    next_out: f64,
+    run: Run,
+}
+
+impl Driver<'_, '_, '_, '_> {
+    /// Evaluates `k = f(t, x)` and observes there, with a trace row when `t` reaches the
+    /// next output time.
+    fn eval_observe(&mut self, t: f64, x: &[f64], k: &mut [f64]) -> Result<(), Stop> {
+        self.run.t = t;
+        self.st.f(t, x, k)?;
+        let every = self.settings.output;
+        let row = t >= self.next_out - EPS * every;
+        if row {
+            self.next_out += every;
+            (self.progress)(t);
+        }
+        self.obs.observe(t, x, &self.st.s, row);
+        Ok(())
     }
-    obs.observe(t, x, s, row);
 }
 
 /// The next time to step to from `t`: the next point of the `dt` grid, or the next
@@ -126,51 +135,32 @@ fn next_time(t: f64, dt: f64, breaks: &[f64]) -> f64 {
     if grid > brk - EPS * dt { brk } else { grid }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn rk4(
-    st: &mut State<'_, '_>,
-    x: &mut [f64],
-    dt: f64,
-    breaks: &[f64],
-    settings: &Settings,
-    obs: &mut Observer<'_>,
-    progress: &mut dyn FnMut(f64),
-    run: &mut Run,
-) -> Result<(), Stop> {
-    let n = x.len();
-    let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-        vec![0.0; n],
-    );
-    let mut next_out = 0.0;
-    let mut t = 0.0;
-    while t < settings.t_end - EPS * dt {
-        let t1 = next_time(t, dt, breaks);
-        let h = t1 - t;
-        let t_mid = t + 0.5 * h;
-        st.set_regimes(t_mid);
-        run.t = t;
-        st.f(t, x, &mut k1)?;
-        record(obs, t, x, &st.s, &mut next_out, settings.output, progress);
-        axpy(&mut tmp, x, 0.5 * h, &k1);
-        st.f(t_mid, &tmp, &mut k2)?;
-        axpy(&mut tmp, x, 0.5 * h, &k2);
-        st.f(t_mid, &tmp, &mut k3)?;
-        axpy(&mut tmp, x, h, &k3);
-        st.f(t1, &tmp, &mut k4)?;
-        for i in 0..n {
-            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+impl Driver<'_, '_, '_, '_> {
+    /// Classical RK4 on the `dt` grid, cut at the breaks.
+    fn rk4(&mut self, x: &mut [f64], dt: f64) -> Result<(), Stop> {
+        let n = x.len();
+        let [mut k1, mut k2, mut k3, mut k4, mut tmp] = std::array::from_fn(|_| vec![0.0; n]);
+        let mut t = 0.0;
+        while t < self.settings.t_end - EPS * dt {
+            let t1 = next_time(t, dt, &self.breaks);
+            let h = t1 - t;
+            let t_mid = t + 0.5 * h;
+            self.st.set_regimes(t_mid);
+            self.eval_observe(t, x, &mut k1)?;
+            axpy(&mut tmp, x, 0.5 * h, &k1);
+            self.st.f(t_mid, &tmp, &mut k2)?;
+            axpy(&mut tmp, x, 0.5 * h, &k2);
+            self.st.f(t_mid, &tmp, &mut k3)?;
+            axpy(&mut tmp, x, h, &k3);
+            self.st.f(t1, &tmp, &mut k4)?;
+            for i in 0..n {
+                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+            self.run.steps += 1;
+            t = t1;
         }
-        run.steps += 1;
-        t = t1;
+        self.eval_observe(t, x, &mut k1)
     }
-    run.t = t;
-    st.f(t, x, &mut k1)?;
-    record(obs, t, x, &st.s, &mut next_out, settings.output, progress);
-    Ok(())
 }
 
 /// `out = x + h * k`.
@@ -266,54 +256,42 @@ fn dp_step(
     Ok(err)
 }
 
-#[allow(clippy::too_many_arguments)]
-fn dopri5(
-    st: &mut State<'_, '_>,
-    x: &mut [f64],
-    tol: (f64, f64, f64),
-    breaks: &[f64],
-    settings: &Settings,
-    obs: &mut Observer<'_>,
-    progress: &mut dyn FnMut(f64),
-    run: &mut Run,
-) -> Result<(), Stop> {
-    let (rtol, atol, h_max) = tol;
-    let n = x.len();
-    let mut b = Stages {
-        k: vec![vec![0.0; n]; 7],
-        tmp: vec![0.0; n],
-        x5: vec![0.0; n],
-    };
-    let (mut t, mut h, mut next_out) = (0.0, h_max.min(1e-3), 0.0);
-    for &piece_end in breaks {
-        st.set_regimes(0.5 * (t + piece_end));
-        while t < piece_end - EPS * h {
-            run.t = t;
-            st.f(t, x, &mut b.k[0])?;
-            record(obs, t, x, &st.s, &mut next_out, settings.output, progress);
-            let target = piece_end.min(next_out);
-            let clipped = target - t < h.min(h_max);
-            let h_try = if clipped { target - t } else { h.min(h_max) };
-            let err = dp_step(st, t, x, h_try, &mut b, (rtol, atol))?;
-            let factor = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
-            if err <= 1.0 {
-                t = if clipped { target } else { t + h_try };
-                x.copy_from_slice(&b.x5);
-                run.steps += 1;
-                h = if clipped && factor >= 1.0 {
-                    h.max(h_try * factor)
+impl Driver<'_, '_, '_, '_> {
+    /// Dormand–Prince 5(4) with error control `(rtol, atol)` and largest step `h_max`,
+    /// restarted at every break and landing on every output time.
+    fn dopri5(&mut self, x: &mut [f64], (rtol, atol, h_max): (f64, f64, f64)) -> Result<(), Stop> {
+        let n = x.len();
+        let mut b = Stages {
+            k: vec![vec![0.0; n]; 7],
+            tmp: vec![0.0; n],
+            x5: vec![0.0; n],
+        };
+        let (mut t, mut h) = (0.0, h_max.min(1e-3));
+        for piece_end in self.breaks.clone() {
+            self.st.set_regimes(0.5 * (t + piece_end));
+            while t < piece_end - EPS * h {
+                self.eval_observe(t, x, &mut b.k[0])?;
+                let target = piece_end.min(self.next_out);
+                let clipped = target - t < h.min(h_max);
+                let h_try = if clipped { target - t } else { h.min(h_max) };
+                let err = dp_step(&mut self.st, t, x, h_try, &mut b, (rtol, atol))?;
+                let factor = (0.9 * err.max(1e-10).powf(-0.2)).clamp(0.2, 5.0);
+                if err <= 1.0 {
+                    t = if clipped { target } else { t + h_try };
+                    x.copy_from_slice(&b.x5);
+                    self.run.steps += 1;
+                    h = if clipped && factor >= 1.0 {
+                        h.max(h_try * factor)
+                    } else {
+                        h_try * factor
+                    };
                 } else {
-                    h_try * factor
-                };
-            } else {
-                run.rejected += 1;
-                h = h_try * factor;
+                    self.run.rejected += 1;
+                    h = h_try * factor;
+                }
             }
+            t = piece_end;
         }
-        t = piece_end;
+        self.eval_observe(t, x, &mut b.k[0])
     }
-    run.t = t;
-    st.f(t, x, &mut b.k[0])?;
-    record(obs, t, x, &st.s, &mut next_out, settings.output, progress);
-    Ok(())
 }
