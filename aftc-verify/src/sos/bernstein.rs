@@ -53,6 +53,10 @@ fn multi_index(flat: usize, degree: &[u32]) -> Vec<u32> {
         .collect()
 }
 
+/// The most coefficients one patch may have (8 MiB of `f64`): the tensor basis grows as
+/// the product of `degree + 1` over the variables.
+const MAX_COEFFICIENTS: usize = 1 << 20;
+
 /// The expansion of `p` on the patch `bx`.
 fn expand(p: &Poly, bx: &[(f64, f64)], min_degree: u32) -> Result<BernsteinPatch, Inconclusive> {
     let map = UnitMap::zero_one(bx);
@@ -60,6 +64,16 @@ fn expand(p: &Poly, bx: &[(f64, f64)], min_degree: u32) -> Result<BernsteinPatch
     let degree: Vec<u32> = (0..p.n_vars())
         .map(|i| q.degree_in(i).max(min_degree))
         .collect();
+    let size = degree
+        .iter()
+        .try_fold(1usize, |n, &d| n.checked_mul(d as usize + 1))
+        .unwrap_or(usize::MAX);
+    if size > MAX_COEFFICIENTS {
+        return Err(Inconclusive::TooLarge {
+            vars: size,
+            max: MAX_COEFFICIENTS,
+        });
+    }
     Ok(BernsteinPatch {
         lo: bx.iter().map(|s| s.0).collect(),
         hi: bx.iter().map(|s| s.1).collect(),
@@ -171,6 +185,22 @@ mod tests {
         let q = &(&u.pow(4) - &u.pow(2).scale(2.0)) + &Poly::constant(1.0, 1);
         let c = product_coefficients(&q, &[4]);
         assert_eq!(c, vec![1.0, 4.0, 4.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_tensor_basis_too_large_is_refused() {
+        // (u0 + ... + u29)^2 has degree 2 in each of 30 variables: 3^30 coefficients.
+        let n = 30;
+        let sum = (0..n).fold(Poly::constant(0.0, n), |a, i| &a + &Poly::var(i, n));
+        let p = &(&sum * &sum) + &Poly::constant(1.0, n);
+        let err = expand(&p, &vec![(0.0, 1.0); n], 0).unwrap_err();
+        assert!(matches!(
+            err,
+            Inconclusive::TooLarge {
+                max: MAX_COEFFICIENTS,
+                ..
+            }
+        ));
     }
 
     #[test]
