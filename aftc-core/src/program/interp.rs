@@ -21,8 +21,34 @@ impl Interp {
     }
 
     fn run(&self, s: &Schedule, params: &[f64], inputs: &[f64], vals: &mut Vec<f64>) {
+        s.run(params, inputs, vals, &|f, a| self.call(f, a));
+    }
+
+    /// Calls user function `f` on argument values.
+    #[must_use]
+    pub fn call(&self, f: FnId, args: &[f64]) -> f64 {
+        let Some(s) = self.program.functions.get(&f) else {
+            return f64::NAN;
+        };
+        let mut vals = Vec::with_capacity(s.steps.len());
+        self.run(s, &[], args, &mut vals);
+        s.outputs.first().map_or(f64::NAN, |&k| vals[k])
+    }
+}
+
+impl Schedule {
+    /// Runs the steps in `f64` on `params` and `inputs`, leaving every step's value in
+    /// `vals` (cleared first; output `k` is `vals[self.outputs[k]]`); `call` evaluates the
+    /// user functions the steps call.
+    pub fn run(
+        &self,
+        params: &[f64],
+        inputs: &[f64],
+        vals: &mut Vec<f64>,
+        call: &dyn Fn(FnId, &[f64]) -> f64,
+    ) {
         vals.clear();
-        for step in &s.steps {
+        for step in &self.steps {
             let v = match &step.op {
                 Op::Const(c) => *c,
                 Op::Param(i) => params[*i],
@@ -40,23 +66,12 @@ impl Interp {
                 }
                 Op::Call(f, args) => {
                     let a: Vec<f64> = args.iter().map(|&k| vals[k]).collect();
-                    self.call(*f, &a)
+                    call(*f, &a)
                 }
                 Op::Select(k, bs) => vals[bs[select_index(vals[*k], bs.len())]],
             };
             vals.push(v);
         }
-    }
-
-    /// Calls user function `f` on argument values.
-    #[must_use]
-    pub fn call(&self, f: FnId, args: &[f64]) -> f64 {
-        let Some(s) = self.program.functions.get(&f) else {
-            return f64::NAN;
-        };
-        let mut vals = Vec::with_capacity(s.steps.len());
-        self.run(s, &[], args, &mut vals);
-        s.outputs.first().map_or(f64::NAN, |&k| vals[k])
     }
 }
 

@@ -1,58 +1,53 @@
-//! Expressions compiled to a tape: the nodes reachable from some roots in topological
-//! order, evaluated fast in `f64` (by the same `aftc_core::rt` functions as
-//! [`Graph::eval`]) or rigorously on [`Interval`]s. [`ExprFn`] is the tape as an
-//! [`IntervalFn`] for the branch-and-bound, with its gradient from symbolic derivatives.
+//! Expressions compiled to a tape — the [`Schedule`] the code generator and the interpreter
+//! use, over the claim's variables as inputs — evaluated in `f64` by [`Schedule::run`] or
+//! rigorously on [`Interval`]s. [`ExprFn`] is the tape as an [`IntervalFn`] for the
+//! branch-and-bound, with its gradient from symbolic derivatives.
 
 use crate::interval::{Interval, IntervalFn, round};
-use aftc_core::expr::{Builtin, Callee, Graph, Id, Node, Sym, pow};
+use aftc_core::expr::{Builtin, Callee, Graph, Id, Node, Sym};
+use aftc_core::program::{Op, Output, Role, Schedule};
 use std::collections::HashMap;
 
-/// One instruction; operands are earlier slots.
-#[derive(Clone, Debug)]
-enum Op {
-    Const(f64),
-    Var(usize),
-    Neg(usize),
-    Add(usize, usize),
-    Sub(usize, usize),
-    Mul(usize, usize),
-    Div(usize, usize),
-    Pow(usize, usize),
-    Call(Builtin, Vec<usize>),
-    Select(usize, Vec<usize>),
-}
-
-/// A compiled set of expressions over the variables `vars` (slot `i` of an input is
-/// variable `vars[i]`).
+/// A compiled set of expressions over the variables `vars` (input `i` is `vars[i]`).
 #[derive(Clone, Debug)]
 pub struct Tape {
-    ops: Vec<Op>,
-    outputs: Vec<usize>,
+    schedule: Schedule,
     n_vars: usize,
     /// Evaluate `sign` as on the interior of the box (`[0, w]` has sign 1), which is what
     /// a derivative needs: a derivative is only used on the interior.
     interior_sign: bool,
 }
 
-/// A node that cannot be compiled: a free symbol that is not a variable, or a user call
-/// left after inlining.
+/// An expression that cannot be compiled: it needs a name that is not a variable of the
+/// claim, or calls a user function left after inlining.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("cannot evaluate `{0}`: not a variable of the claim")]
+#[error("cannot evaluate the claim: {0}")]
 pub struct CompileError(pub String);
 
 impl Tape {
     /// Compiles `roots` (each an output) over `vars`.
     pub fn new(g: &Graph, roots: &[Id], vars: &[Sym]) -> Result<Self, CompileError> {
-        let mut c = Compiler {
-            g,
-            vars,
-            slots: HashMap::new(),
-            ops: Vec::new(),
-        };
-        let outputs = roots.iter().map(|&r| c.slot(r)).collect::<Result<_, _>>()?;
+        let outputs: Vec<Output> = roots
+            .iter()
+            .enumerate()
+            .map(|(k, &expr)| Output {
+                name: format!("root {k}"),
+                role: Role::Signal,
+                expr,
+                eq: None,
+                formula: String::new(),
+            })
+            .collect();
+        let schedule = Schedule::new(g, "claim", &[], vars, &outputs, &HashMap::new())
+            .map_err(|e| CompileError(e.message))?;
+        if let Some(&f) = schedule.calls().first() {
+            let name = &g.function(f).name;
+            return Err(CompileError(format!(
+                "it calls `{name}`, which was not inlined"
+            )));
+        }
         Ok(Tape {
-            ops: c.ops,
-            outputs,
+            schedule,
             n_vars: vars.len(),
             interior_sign: false,
         })
@@ -63,92 +58,24 @@ impl Tape {
         self.n_vars
     }
 
-    /// Every output at the point `x`, in f64.
+    /// Every output at the point `x`, in f64 (as the generated code computes it).
     pub fn eval(&self, x: &[f64]) -> Vec<f64> {
-        let mut v = Vec::with_capacity(self.ops.len());
-        for op in &self.ops {
-            let r = eval_f64(op, &v, x);
-            v.push(r);
-        }
-        self.outputs.iter().map(|&o| v[o]).collect()
+        let mut v = Vec::with_capacity(self.schedule.steps.len());
+        self.schedule.run(&[], x, &mut v, &|_, _| f64::NAN);
+        self.schedule.outputs.iter().map(|&o| v[o]).collect()
     }
 
     /// Every output's enclosure over the box `x` (outward rounded).
     pub fn eval_interval(&self, x: &[Interval]) -> Vec<Interval> {
-        let mut v: Vec<Interval> = Vec::with_capacity(self.ops.len());
-        for op in &self.ops {
-            let r = match op {
-                Op::Call(Builtin::Sign, a) if self.interior_sign => interior_sign(v[a[0]]),
-                _ => eval_iv(op, &v, x),
+        let mut v: Vec<Interval> = Vec::with_capacity(self.schedule.steps.len());
+        for step in &self.schedule.steps {
+            let r = match &step.op {
+                Op::Builtin(Builtin::Sign, a) if self.interior_sign => interior_sign(v[a[0]]),
+                op => eval_iv(op, &v, x),
             };
             v.push(r);
         }
-        self.outputs.iter().map(|&o| v[o]).collect()
-    }
-}
-
-struct Compiler<'a> {
-    g: &'a Graph,
-    vars: &'a [Sym],
-    slots: HashMap<Id, usize>,
-    ops: Vec<Op>,
-}
-
-impl Compiler<'_> {
-    fn slot(&mut self, id: Id) -> Result<usize, CompileError> {
-        if let Some(&s) = self.slots.get(&id) {
-            return Ok(s);
-        }
-        let op = self.op(id)?;
-        self.ops.push(op);
-        let s = self.ops.len() - 1;
-        self.slots.insert(id, s);
-        Ok(s)
-    }
-
-    fn op(&mut self, id: Id) -> Result<Op, CompileError> {
-        let node = self.g.node(id).clone();
-        let s = |c: &mut Self, a: Id| c.slot(a);
-        Ok(match node {
-            Node::Num(b) => Op::Const(f64::from_bits(b)),
-            Node::Var(v) => match self.vars.iter().position(|&x| x == v) {
-                Some(i) => Op::Var(i),
-                None => return Err(CompileError(self.g.name(v).to_string())),
-            },
-            Node::Neg(a) => Op::Neg(s(self, a)?),
-            Node::Add(a, b) => Op::Add(s(self, a)?, s(self, b)?),
-            Node::Sub(a, b) => Op::Sub(s(self, a)?, s(self, b)?),
-            Node::Mul(a, b) => Op::Mul(s(self, a)?, s(self, b)?),
-            Node::Div(a, b) => Op::Div(s(self, a)?, s(self, b)?),
-            Node::Pow(a, b) => Op::Pow(s(self, a)?, s(self, b)?),
-            Node::Call(Callee::Builtin(f), args) => {
-                let a = args.iter().map(|&a| s(self, a)).collect::<Result<_, _>>()?;
-                Op::Call(f, a)
-            }
-            Node::Call(Callee::User(f), _) => {
-                return Err(CompileError(self.g.function(f).name.clone()));
-            }
-            Node::Select(k, bs) => {
-                let k = s(self, k)?;
-                let b = bs.iter().map(|&b| s(self, b)).collect::<Result<_, _>>()?;
-                Op::Select(k, b)
-            }
-        })
-    }
-}
-
-fn eval_f64(op: &Op, v: &[f64], x: &[f64]) -> f64 {
-    match op {
-        Op::Const(c) => *c,
-        Op::Var(i) => x[*i],
-        Op::Neg(a) => -v[*a],
-        Op::Add(a, b) => v[*a] + v[*b],
-        Op::Sub(a, b) => v[*a] - v[*b],
-        Op::Mul(a, b) => v[*a] * v[*b],
-        Op::Div(a, b) => v[*a] / v[*b],
-        Op::Pow(a, b) => pow(v[*a], v[*b]),
-        Op::Call(f, a) => f.apply(&a.iter().map(|&i| v[i]).collect::<Vec<_>>()),
-        Op::Select(k, bs) => v[bs[aftc_core::expr::select_index(v[*k], bs.len())]],
+        self.schedule.outputs.iter().map(|&o| v[o]).collect()
     }
 }
 
@@ -162,18 +89,22 @@ fn constant(c: f64) -> Interval {
     Interval::point(c).unwrap_or(Interval::ENTIRE)
 }
 
+/// One step on intervals. A tape has no parameters and no user calls ([`Tape::new`]
+/// refuses them); were one there, it would bound nothing (the whole line).
 fn eval_iv(op: &Op, v: &[Interval], x: &[Interval]) -> Interval {
     match op {
         Op::Const(c) => constant(*c),
-        Op::Var(i) => x[*i],
+        Op::Input(i) => x[*i],
+        Op::Param(_) | Op::Call(..) => Interval::ENTIRE,
         Op::Neg(a) => -v[*a],
         Op::Add(a, b) => v[*a] + v[*b],
         Op::Sub(a, b) => v[*a] - v[*b],
         Op::Mul(a, b) if a == b => v[*a].sqr(),
         Op::Mul(a, b) => v[*a] * v[*b],
         Op::Div(a, b) => v[*a].checked_div(v[*b]).unwrap_or(Interval::ENTIRE),
-        Op::Pow(a, b) => power(v[*a], v[*b]),
-        Op::Call(f, a) => builtin(*f, &a.iter().map(|&i| v[i]).collect::<Vec<_>>()),
+        Op::PowI(a, n) => v[*a].powi(*n).unwrap_or(Interval::ENTIRE),
+        Op::PowF(a, b) => power(v[*a], v[*b]),
+        Op::Builtin(f, a) => builtin(*f, &a.iter().map(|&i| v[i]).collect::<Vec<_>>()),
         Op::Select(k, bs) => select(v[*k], bs, v),
     }
 }
