@@ -375,13 +375,13 @@ impl Figure {
 /// One sample of a robot's planar path.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PathSample {
-    /// Time [s].
+    /// Time, s.
     pub t: f64,
-    /// x position [m].
+    /// x position, m.
     pub x: f64,
-    /// y position [m].
+    /// y position, m.
     pub y: f64,
-    /// Heading [rad]; `None` takes the direction of motion.
+    /// Heading, rad; `None` takes the direction of motion.
     pub heading: Option<f64>,
 }
 

@@ -31,9 +31,9 @@ pub const N_STATES: usize = STATES.len();
 /// What the follower measures (the spec's `controller.measures`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Measurement {
-    /// Distance to the leader `l_ij` [m].
+    /// Distance to the leader `l_ij`, m.
     pub l: f64,
-    /// Bearing of the leader `ψ_ij` [rad].
+    /// Bearing of the leader `ψ_ij`, rad.
     pub psi: f64,
     /// Own linear speed `v_i` [m/s].
     pub v: f64,
@@ -77,7 +77,7 @@ impl Follower {
         }
     }
 
-    /// Time since the first step [s].
+    /// Time since the first step, s.
     #[must_use]
     pub fn time(&self) -> f64 {
         self.t
