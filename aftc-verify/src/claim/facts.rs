@@ -129,7 +129,7 @@ fn atom_facts(alg: &mut Algebra<'_>, k: usize) -> Vec<Fact> {
         return Vec::new();
     };
     match b {
-        Builtin::Tanh | Builtin::Sign => {
+        Builtin::Tanh | Builtin::Sign | Builtin::Sin | Builtin::Cos => {
             let strict = b == Builtin::Tanh;
             vec![
                 fact(one.sub(&a), strict, format!("{text} <= 1")),

@@ -1,6 +1,6 @@
 //! Certificates from products of facts (a Handelman-type LP over the claim's own facts):
 //! `p = c_0 + Σ_j c_j Π_{i ∈ S_j} g_i` with `c >= 0` and `g_i >= 0` the facts (interval
-//! ends, variable signs, `|x| ∓ x >= 0`, `1 ∓ tanh(…) > 0`, assumptions …), `|S_j| <= 2`.
+//! ends, variable signs, `|x| ∓ x >= 0`, `1 ∓ tanh(…) > 0`, assumptions …), `|S_j| <= 2`, or `<= 3` for claims with few facts.
 //!
 //! The LP (on clarabel) minimises a generic positive weighting of `c`, so that its optimum is
 //! a vertex; the solution is snapped to a dyadic grid and the identity is then recomputed
@@ -15,6 +15,8 @@ use std::collections::BTreeMap;
 
 /// The most facts combined (products of pairs grow quadratically).
 const MAX_FACTS: usize = 40;
+/// The most facts for products of three (their number grows cubically: 16 facts give 816).
+const MAX_TRIPLE_FACTS: usize = 16;
 /// Significant bits kept when snapping the LP solution.
 const SNAP_BITS: i32 = 20;
 
@@ -27,7 +29,8 @@ pub struct ProductCert {
     pub terms: Vec<(Vec<usize>, f64)>,
 }
 
-/// A certificate that `p >= 0` (`> 0` when `strict`) from products of at most two `facts`.
+/// A certificate that `p >= 0` (`> 0` when `strict`) from products of at most two `facts`,
+/// or of three when pairs do not suffice and at most [`MAX_TRIPLE_FACTS`] facts apply.
 pub fn certify(p: &Poly, facts: &[Fact], strict: bool) -> Option<ProductCert> {
     let n = p.n_vars();
     let uses = |f: &Poly| (0..n).all(|i| f.degree_in(i) == 0 || p.degree_in(i) > 0);
@@ -35,17 +38,35 @@ pub fn certify(p: &Poly, facts: &[Fact], strict: bool) -> Option<ProductCert> {
         .filter(|&i| facts[i].poly.degree() > 0 && uses(&facts[i].poly))
         .take(MAX_FACTS)
         .collect();
-    let mut sets: Vec<Vec<usize>> = idx.iter().map(|&i| vec![i]).collect();
-    for (a, &i) in idx.iter().enumerate() {
-        sets.extend(idx[a..].iter().map(|&j| vec![i, j]));
+    let with = |order: usize| {
+        let polys: Vec<(Vec<usize>, Poly)> = multisets(&idx, order)
+            .into_iter()
+            .filter_map(|s| product(facts, &s, n).map(|q| (s, q)))
+            .collect();
+        let x = solve(p, &polys, strict)?;
+        let cert = snapped(&x, &polys);
+        check(p, facts, &cert, strict).then_some(cert)
+    };
+    with(2).or_else(|| (idx.len() <= MAX_TRIPLE_FACTS).then(|| with(3)).flatten())
+}
+
+/// Every multiset of 1 to `order` elements of `idx` (in increasing positions).
+fn multisets(idx: &[usize], order: usize) -> Vec<Vec<usize>> {
+    let mut all: Vec<Vec<usize>> = Vec::new();
+    let mut last: Vec<(usize, Vec<usize>)> = vec![(0, Vec::new())];
+    for _ in 0..order {
+        let mut next = Vec::new();
+        for (from, set) in &last {
+            for (a, &i) in idx.iter().enumerate().skip(*from) {
+                let mut s = set.clone();
+                s.push(i);
+                next.push((a, s));
+            }
+        }
+        all.extend(next.iter().map(|(_, s)| s.clone()));
+        last = next;
     }
-    let polys: Vec<(Vec<usize>, Poly)> = sets
-        .into_iter()
-        .filter_map(|s| product(facts, &s, n).map(|q| (s, q)))
-        .collect();
-    let x = solve(p, &polys, strict)?;
-    let cert = snapped(&x, &polys);
-    check(p, facts, &cert, strict).then_some(cert)
+    all
 }
 
 /// `Π facts[s]` when computed exactly.
@@ -201,5 +222,27 @@ mod tests {
         bad.terms[0].1 *= 1.5;
         assert!(!check(&p, &facts, &bad, false));
         assert!(certify(&b.mul(&t), &facts, false).is_none());
+    }
+
+    #[test]
+    fn a_bound_of_three_factors_needs_triple_products() {
+        // |w| v̄ − w v c >= 0 from |w| ∓ w, v̄ ∓ v, 1 ∓ c >= 0, variables (w, A, v, v̄, c):
+        // it is ¼ Σ (A ∓ w)(v̄ ∓ v)(1 ∓ c) over the sign patterns with an even number of −.
+        let x = |i| Poly::var(i, 5);
+        let one = Poly::constant(1.0, 5);
+        let (w, a, v, vbar, c) = (x(0), x(1), x(2), x(3), x(4));
+        let facts = vec![
+            fact(a.sub(&w)),
+            fact(a.add(&w)),
+            fact(vbar.sub(&v)),
+            fact(vbar.add(&v)),
+            fact(one.sub(&c)),
+            fact(one.add(&c)),
+        ];
+        let p = a.mul(&vbar).sub(&w.mul(&v).mul(&c));
+        let cert = certify(&p, &facts, false).expect("a certificate");
+        assert!(check(&p, &facts, &cert, false));
+        assert!(cert.terms.iter().any(|(s, _)| s.len() == 3));
+        assert_eq!(multisets(&[7, 8], 3).len(), 2 + 3 + 4);
     }
 }
