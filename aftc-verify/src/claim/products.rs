@@ -30,7 +30,7 @@ pub struct ProductCert {
 }
 
 /// A certificate that `p >= 0` (`> 0` when `strict`) from products of at most two `facts`,
-/// or of three when pairs do not suffice and at most [`MAX_TRIPLE_FACTS`] facts apply.
+/// or of three when pairs do not suffice and at most 16 facts apply.
 pub fn certify(p: &Poly, facts: &[Fact], strict: bool) -> Option<ProductCert> {
     let n = p.n_vars();
     let uses = |f: &Poly| (0..n).all(|i| f.degree_in(i) == 0 || p.degree_in(i) > 0);
