@@ -574,6 +574,45 @@ impl Graph {
             Node::Select(k, bs) => std::iter::once(*k).chain(bs.iter().copied()).collect(),
         }
     }
+
+    /// The node `id` rebuilt through the simplifying constructors with every child `c`
+    /// replaced by `f(self, c)` (children in order; leaves are returned as they are).
+    pub fn map_children(&mut self, id: Id, f: &mut dyn FnMut(&mut Graph, Id) -> Id) -> Id {
+        let node = self.node(id).clone();
+        match node {
+            Node::Num(_) | Node::Var(_) => id,
+            Node::Neg(a) => {
+                let a = f(self, a);
+                self.neg(a)
+            }
+            Node::Add(a, b)
+            | Node::Sub(a, b)
+            | Node::Mul(a, b)
+            | Node::Div(a, b)
+            | Node::Pow(a, b) => {
+                let (a, b) = (f(self, a), f(self, b));
+                match node {
+                    Node::Add(..) => self.add(a, b),
+                    Node::Sub(..) => self.sub(a, b),
+                    Node::Mul(..) => self.mul(a, b),
+                    Node::Div(..) => self.div(a, b),
+                    _ => self.pow(a, b),
+                }
+            }
+            Node::Call(callee, args) => {
+                let args: Vec<Id> = args.iter().map(|&a| f(self, a)).collect();
+                match callee {
+                    Callee::Builtin(b) => self.builtin(b, &args),
+                    Callee::User(u) => self.call(u, &args),
+                }
+            }
+            Node::Select(k, bs) => {
+                let k = f(self, k);
+                let bs: Vec<Id> = bs.iter().map(|&b| f(self, b)).collect();
+                self.select(k, &bs)
+            }
+        }
+    }
 }
 
 pub use crate::rt::select_index;

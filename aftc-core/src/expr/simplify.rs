@@ -62,41 +62,7 @@ impl Graph {
 
     /// The node with simplified children, through the simplifying constructors.
     fn rebuild(&mut self, id: Id, memo: &mut HashMap<Id, Id>) -> Id {
-        let node = self.node(id).clone();
-        let mut s = |g: &mut Graph, a: Id| g.simplify_memo(a, memo);
-        match node {
-            Node::Num(_) | Node::Var(_) => id,
-            Node::Neg(a) => {
-                let a = s(self, a);
-                self.neg(a)
-            }
-            Node::Add(a, b)
-            | Node::Sub(a, b)
-            | Node::Mul(a, b)
-            | Node::Div(a, b)
-            | Node::Pow(a, b) => {
-                let (a, b) = (s(self, a), s(self, b));
-                match node {
-                    Node::Add(..) => self.add(a, b),
-                    Node::Sub(..) => self.sub(a, b),
-                    Node::Mul(..) => self.mul(a, b),
-                    Node::Div(..) => self.div(a, b),
-                    _ => self.pow(a, b),
-                }
-            }
-            Node::Call(f, args) => {
-                let args: Vec<Id> = args.iter().map(|&a| s(self, a)).collect();
-                match f {
-                    super::Callee::Builtin(b) => self.builtin(b, &args),
-                    super::Callee::User(u) => self.call(u, &args),
-                }
-            }
-            Node::Select(k, bs) => {
-                let k = s(self, k);
-                let bs: Vec<Id> = bs.iter().map(|&b| s(self, b)).collect();
-                self.select(k, &bs)
-            }
-        }
+        self.map_children(id, &mut |g, a| g.simplify_memo(a, memo))
     }
 
     fn flatten_sum(&self, id: Id, sign: f64, out: &mut Sum) {

@@ -32,48 +32,14 @@ impl Inliner<'_> {
 
     fn step(&mut self, g: &mut Graph, e: Id) -> Id {
         match g.node(e).clone() {
-            Node::Num(_) => e,
             Node::Var(s) => self.subst.get(&s).copied().unwrap_or(e),
-            Node::Neg(a) => {
-                let a = self.run(g, a);
-                g.neg(a)
-            }
-            Node::Add(a, b) => {
-                let (a, b) = (self.run(g, a), self.run(g, b));
-                g.add(a, b)
-            }
-            Node::Sub(a, b) => {
-                let (a, b) = (self.run(g, a), self.run(g, b));
-                g.sub(a, b)
-            }
-            Node::Mul(a, b) => {
-                let (a, b) = (self.run(g, a), self.run(g, b));
-                g.mul(a, b)
-            }
-            Node::Div(a, b) => {
-                let (a, b) = (self.run(g, a), self.run(g, b));
-                g.div(a, b)
-            }
-            Node::Pow(a, b) => {
-                let (a, b) = (self.run(g, a), self.run(g, b));
-                g.pow(a, b)
-            }
-            Node::Call(f, args) => {
+            Node::Call(Callee::User(u), args) => {
                 let args: Vec<Id> = args.iter().map(|&a| self.run(g, a)).collect();
-                match f {
-                    Callee::Builtin(b) => g.builtin(b, &args),
-                    Callee::User(u) => {
-                        let func = g.function(u).clone();
-                        let bind = func.args.iter().copied().zip(args).collect();
-                        substitute(g, func.body, &bind)
-                    }
-                }
+                let func = g.function(u).clone();
+                let bind = func.args.iter().copied().zip(args).collect();
+                substitute(g, func.body, &bind)
             }
-            Node::Select(k, bs) => {
-                let k = self.run(g, k);
-                let bs: Vec<Id> = bs.iter().map(|&b| self.run(g, b)).collect();
-                g.select(k, &bs)
-            }
+            _ => g.map_children(e, &mut |g, a| self.run(g, a)),
         }
     }
 }
