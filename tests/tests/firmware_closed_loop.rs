@@ -31,25 +31,28 @@ fn leader(t: f64) -> (f64, f64, f64, f64) {
     (r.x, r.y, r.theta, r.v)
 }
 
-/// The generated `measure` block at `t` for plant state `s`.
-fn measure(t: f64, s: &Plant) -> Measurement {
+/// The inputs of the generated `measure` block at `t` for plant state `s` (the reference
+/// robot's exports and the follower's state; the plant block reads the same).
+fn measure_in(t: f64, s: &Plant) -> li2023::MeasureIn {
     let (x_j, y_j, theta_j, v_j) = leader(t);
     let [x, y, theta, v, omega] = *s;
-    let m = li2023::measure(
-        &li2023::PARAMS[F],
-        &li2023::MeasureIn {
-            t,
-            x_j,
-            y_j,
-            theta_j,
-            v_j,
-            x,
-            y,
-            theta,
-            v,
-            omega,
-        },
-    );
+    li2023::MeasureIn {
+        t,
+        x_j,
+        y_j,
+        theta_j,
+        v_j,
+        x,
+        y,
+        theta,
+        v,
+        omega,
+    }
+}
+
+/// The generated `measure` block at `t` for plant state `s`.
+fn measure(t: f64, s: &Plant) -> Measurement {
+    let m = li2023::measure(&li2023::PARAMS[F], &measure_in(t, s));
     Measurement {
         l: m.l,
         psi: m.psi,
@@ -68,23 +71,22 @@ fn plant_rate(t: f64, s: &Plant, tau: [f64; 2], regime: usize) -> Plant {
             regime: regime as f64,
         },
     );
-    let (x_j, y_j, theta_j, v_j) = leader(t);
-    let [x, y, theta, v, omega] = *s;
+    let i = measure_in(t, s);
     // The plant reads the measured geometry (l, ψ) of the `measure` block.
-    let m = measure(t, s);
+    let m = li2023::measure(p, &i);
     let d = li2023::plant(
         p,
         &li2023::PlantIn {
             t,
-            x_j,
-            y_j,
-            theta_j,
-            v_j,
-            x,
-            y,
-            theta,
-            v,
-            omega,
+            x_j: i.x_j,
+            y_j: i.y_j,
+            theta_j: i.theta_j,
+            v_j: i.v_j,
+            x: i.x,
+            y: i.y,
+            theta: i.theta,
+            v: i.v,
+            omega: i.omega,
             tau_v: tau[0],
             tau_omega: tau[1],
             rho_v: ch.rho_v,
