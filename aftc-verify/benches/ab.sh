@@ -13,7 +13,9 @@
 #   - `aftc simulate`, the whole process (trace, summary and figures included);
 #   - `aftc campaign --runs CAMPAIGN_RUNS` (default 20) on one core: runs per second;
 #   - `aftc verify` (the verifier differs between the commits: a ratio of its times says
-#     nothing about this tree's changes).
+#     nothing about this tree's changes);
+# and this tree's simulator with the robots in SIMD lanes (`--lanes`, criterion method
+# rk4_1ms_lanes) against the same baseline.
 set -euo pipefail
 BASE=${1:-af51c97}
 ROUNDS=${ROUNDS:-5}
@@ -26,11 +28,18 @@ if [ ! -e "$WORK/base/.git" ]; then
 fi
 git -C "$WORK/base" checkout -q --detach "$BASE"
 
-for tree in "$WORK/base" "$ROOT"; do
+# The baseline is built as it was then, for the x86-64 baseline (an empty RUSTFLAGS
+# replaces the x86-64-v3 flags of this tree's .cargo/config.toml, which it would inherit
+# from under target/); this tree is built with its own configuration.
+build() { # tree, then the environment to build it in
+  local tree=$1
+  shift
   echo "building $(git -C "$tree" rev-parse --short HEAD) in $tree" >&2
-  (cd "$tree" && cargo build -q --release --bin aftc &&
-    cargo bench -q -p aftc-verify --bench reference_run --no-run 2>/dev/null)
-done
+  (cd "$tree" && env "$@" cargo build -q --release --bin aftc &&
+    env "$@" cargo bench -q -p aftc-verify --bench reference_run --no-run 2>/dev/null)
+}
+build "$WORK/base" RUSTFLAGS=
+build "$ROOT"
 A=$WORK/base/target/release/aftc
 B=$ROOT/target/release/aftc
 OUT=$WORK/out
@@ -41,36 +50,43 @@ seconds() { # wall and user seconds of a command (whatever its exit status)
   /usr/bin/time -f "%e %U" -o "$OUT/time" "$@" >/dev/null 2>&1 || true
   tail -1 "$OUT/time"
 }
-instructions() { # instructions inside simulate_with for a run of $2 seconds
+instructions() { # instructions inside simulate_with for a run of $2 seconds (flags: $3)
   valgrind --tool=callgrind --callgrind-out-file="$OUT/cg" --toggle-collect='*simulate_with*' \
-    "$1" simulate --t-end "$2" --out "$OUT/cg-run" 2>&1 >/dev/null | awk '/Collected/ {print $4}'
+    "$1" simulate ${3:-} --t-end "$2" --out "$OUT/cg-run" 2>&1 >/dev/null | awk '/Collected/ {print $4}'
 }
-integration() { # median seconds per 100-s RK4 run of the criterion group
-  (cd "$1" && cargo bench -q -p aftc-verify --bench reference_run -- rk4_1ms 2>&1) |
-    awk '/^rk4_1ms:/ {print $2}'
+integration() { # median seconds per 100-s run of the criterion group's method $2 (tree $1, env $3)
+  (cd "$1" && env ${3:-} cargo bench -q -p aftc-verify --bench reference_run -- "$2" 2>&1) |
+    awk -v m="$2" '$1 == m ":" {print $2}'
 }
 
+# A: the baseline; B: this tree; L: this tree with the robots in SIMD lanes (--lanes).
 declare -A sim_wall sim_user camp verify integ
-for name in A B; do sim_wall[$name]=""; sim_user[$name]=""; camp[$name]=""; verify[$name]=""; integ[$name]=""; done
+for name in A B L; do sim_wall[$name]=""; sim_user[$name]=""; camp[$name]=""; verify[$name]=""; integ[$name]=""; done
 for round in $(seq "$ROUNDS"); do
   echo "round $round of $ROUNDS" >&2
-  for name in A B; do
-    bin=${!name}
-    read -r w u < <(seconds "$bin" simulate --out "$OUT/sim-$name")
+  for name in A B L; do
+    bin=$B flags=""
+    [ "$name" = A ] && bin=$A
+    [ "$name" = L ] && flags=--lanes
+    read -r w u < <(seconds "$bin" simulate $flags --out "$OUT/sim-$name")
     sim_wall[$name]+="$w "; sim_user[$name]+="$u "
-    read -r w _ < <(seconds env RAYON_NUM_THREADS=1 "$bin" campaign --runs "$CAMPAIGN_RUNS" --seed 2023 --out "$OUT/camp-$name")
+    read -r w _ < <(seconds env RAYON_NUM_THREADS=1 "$bin" campaign $flags --runs "$CAMPAIGN_RUNS" --seed 2023 --out "$OUT/camp-$name")
     camp[$name]+="$(echo "$CAMPAIGN_RUNS / $w" | bc -l) "
-    read -r w _ < <(seconds "$bin" verify)
-    verify[$name]+="$w "
+    if [ "$name" != L ]; then
+      read -r w _ < <(seconds "$bin" verify)
+      verify[$name]+="$w "
+    fi
   done
 done
 for round in 1 2; do
-  integ[A]+="$(integration "$WORK/base") "
-  integ[B]+="$(integration "$ROOT") "
+  integ[A]+="$(integration "$WORK/base" rk4_1ms RUSTFLAGS=) "
+  integ[B]+="$(integration "$ROOT" rk4_1ms) "
+  integ[L]+="$(integration "$ROOT" rk4_1ms_lanes) "
 done
-per_follower() { echo "($(instructions "$1" 2) - $(instructions "$1" 1)) / 16000" | bc; }
+per_follower() { echo "($(instructions "$1" 2 "${2:-}") - $(instructions "$1" 1 "${2:-}")) / 16000" | bc; }
 ia=$(per_follower "$A")
 ib=$(per_follower "$B")
+il=$(per_follower "$B" --lanes)
 
 row() { # name, unit, A values, B values
   local a b
@@ -82,8 +98,12 @@ echo
 echo "| what | $BASE | $(git -C "$ROOT" rev-parse --short HEAD) | ratio |"
 echo "| --- | --- | --- | --- |"
 row "instructions per follower evaluation through the simulator" "" "$ia" "$ib"
+row "the same, --lanes" "" "$ia" "$il"
 row "integration of the 100-s reference run (criterion median)" "s" "${integ[A]}" "${integ[B]}"
+row "the same, lanes" "s" "${integ[A]}" "${integ[L]}"
 row "\`aftc simulate\`, whole process, wall" "s" "${sim_wall[A]}" "${sim_wall[B]}"
+row "the same, --lanes" "s" "${sim_wall[A]}" "${sim_wall[L]}"
 row "\`aftc simulate\`, whole process, CPU (user)" "s" "${sim_user[A]}" "${sim_user[B]}"
 row "\`aftc campaign --runs $CAMPAIGN_RUNS\`, one core" "runs/s" "${camp[A]}" "${camp[B]}"
+row "the same, --lanes" "runs/s" "${camp[A]}" "${camp[L]}"
 row "\`aftc verify\`, wall" "s" "${verify[A]}" "${verify[B]}"

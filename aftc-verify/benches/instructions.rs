@@ -15,12 +15,13 @@
 //!   generated block functions called one after the other; `lanes`: 25 evaluations of
 //!   four followers at once in SIMD lanes (100 follower evaluations).
 //! - `reference_run`: the paper's formation (4 followers) through `simulate` for 100 and
-//!   for 600 RK4 steps of 1 ms (trace, summary and checks included), scalar and in lanes.
-//!   The cost of one follower evaluation through the simulator is the difference of the
-//!   two divided by 500 steps × 4 evaluations × 4 followers = 8,000.
-//! - `tree`: a balanced binary tree of 64 followers (ranks of 2 to 32 robots, so lanes are
-//!   full) for 20 and for 60 steps, scalar and in lanes: per follower evaluation, the
-//!   difference over 40 × 4 × 64 = 10,240.
+//!   for 600 RK4 steps of 1 ms (trace, summary and checks included), scalar and in lanes
+//!   (the four followers in one group). The cost of one follower evaluation through the
+//!   simulator is the difference of the two divided by 500 steps × 4 evaluations × 4
+//!   followers = 8,000.
+//! - `tree`: a balanced binary tree of 64 followers (in lanes: 16 full groups, since the
+//!   spec's exports are plant states) for 20 and for 60 steps, scalar and in lanes: per
+//!   follower evaluation, the difference over 40 × 4 × 64 = 10,240.
 
 // The harness macros generate modules and functions without documentation.
 #![allow(missing_docs)]

@@ -1,6 +1,7 @@
 //! Benchmark group `reference_run`: the paper's 100-s reference run (four followers, the
 //! spec's fault schedule, trace and summary recorded) on the generated model, with the
-//! reference integrator (RK4, 1 ms) and with Dormand–Prince 5(4) at rtol = 1e-8.
+//! reference integrator (RK4, 1 ms), the same with the robots in SIMD lanes, and with
+//! Dormand–Prince 5(4) at rtol = 1e-8.
 //!
 //! After the group, each method's median time per run is printed with its step and
 //! evaluation counts and whether the run completed.
@@ -26,8 +27,10 @@ fn reference_run(c: &mut Criterion) {
         .sampling_mode(SamplingMode::Flat)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(30));
+    let rk4 = Integrator::Rk4 { dt: 1e-3 };
     let methods = [
-        ("rk4_1ms", Integrator::Rk4 { dt: 1e-3 }),
+        ("rk4_1ms", rk4, false),
+        ("rk4_1ms_lanes", rk4, true),
         (
             "dopri5_rtol1e-8",
             Integrator::Dopri5 {
@@ -35,12 +38,14 @@ fn reference_run(c: &mut Criterion) {
                 atol: 1e-10,
                 h_max: 0.01,
             },
+            false,
         ),
     ];
     let mut summary = Vec::new();
-    for (name, integrator) in methods {
+    for (name, integrator, lanes) in methods {
         let settings = Settings {
             integrator,
+            lanes,
             ..Settings::from_spec(&spec)
         };
         let mut per_run = Vec::new();

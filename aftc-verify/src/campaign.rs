@@ -92,6 +92,10 @@ pub struct CampaignSettings {
     /// The spec's mode every run uses (`None`: the parameters as written).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mode: Option<String>,
+    /// Whether every run evaluates its robots four at a time in SIMD lanes (`--lanes`)
+    /// instead of one by one in `f64` (the reference).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub lanes: bool,
 }
 
 /// One fault window of one robot: from `from` to `to`, channel values `values`.
@@ -376,7 +380,8 @@ pub struct RunResult {
 }
 
 /// The settings of one run of a campaign: the spec's RK4 run to the campaign's horizon,
-/// with the trace (and envelope) of a replay, or none.
+/// with the trace, envelope and ranges of a replay, or none of them (a campaign reports
+/// the margins only).
 #[must_use]
 pub fn run_settings(spec: &Spec, s: &CampaignSettings, trace: bool) -> Settings {
     let full = Settings::from_spec(spec);
@@ -392,6 +397,8 @@ pub fn run_settings(spec: &Spec, s: &CampaignSettings, trace: bool) -> Settings 
         } else {
             Vec::new()
         },
+        lanes: s.lanes,
+        ranges: trace,
         ..full
     }
 }

@@ -292,6 +292,9 @@ pub struct RunReport {
     pub t_end: f64,
     /// The integrator.
     pub integrator: Integrator,
+    /// Whether the robots were evaluated four at a time in SIMD lanes (`--lanes`), not one
+    /// by one in `f64` (the reference).
+    pub lanes: bool,
     /// Interval between trace rows, seconds.
     pub output_interval: f64,
     /// Whether the run reached `t_end`.
@@ -374,6 +377,7 @@ pub fn run_variants(
                 variant: v.clone(),
                 t_end: settings.t_end,
                 integrator: settings.integrator,
+                lanes: settings.lanes,
                 output_interval: settings.output,
                 completed: run.stop.is_none(),
                 t_reached: run.t,

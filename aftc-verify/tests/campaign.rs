@@ -17,6 +17,7 @@ fn settings() -> CampaignSettings {
         pose_jitter: 0.5,
         initial_margin: 0.1,
         mode: None,
+        lanes: false,
     }
 }
 
@@ -107,4 +108,37 @@ fn a_campaign_runs_its_mode() {
     let report = campaign::run(&spec, &s, (1, 1), &|| {}, &Interrupt::default()).unwrap();
     let text = serde_json::to_string(&report).unwrap();
     assert!(text.contains("\"mode\":\"corrected\""), "{text}");
+}
+
+/// `lanes` reaches every run and its replay: the runs evaluate their robots in SIMD lanes,
+/// which round differently from `f64` (the traces differ) but give the same verdicts and
+/// worst margins to 1e-6 over 12 s; the report keeps the setting.
+#[test]
+fn a_campaign_runs_in_lanes() {
+    let spec = Spec::default_spec().unwrap();
+    let lanes = CampaignSettings {
+        lanes: true,
+        ..settings()
+    };
+    assert!(campaign::run_settings(&spec, &lanes, false).lanes);
+    let a = campaign::run(&spec, &settings(), (1, 1), &|| {}, &Interrupt::default()).unwrap();
+    let b = campaign::run(&spec, &lanes, (1, 1), &|| {}, &Interrupt::default()).unwrap();
+    for (x, y) in a.runs.iter().zip(&b.runs) {
+        assert_eq!((x.seed, x.kept, &x.worst_at), (y.seed, y.kept, &y.worst_at));
+        let (mx, my) = (
+            x.worst_relative_margin.unwrap(),
+            y.worst_relative_margin.unwrap(),
+        );
+        assert!((mx - my).abs() < 1e-6, "run {}: {mx} vs {my}", x.index);
+    }
+    let d = campaign::draw_seed(&spec, &lanes, campaign::run_seed(lanes.seed, 0)).unwrap();
+    let trace = |s: &CampaignSettings| {
+        let r = campaign::run_draw(&spec, None, &campaign::run_settings(&spec, s, true), &d);
+        r.unwrap().trace.data
+    };
+    assert_ne!(trace(&lanes), trace(&settings()));
+    let text = serde_json::to_string(&b).unwrap();
+    assert!(text.contains("\"lanes\":true"), "{text}");
+    let text = serde_json::to_string(&a).unwrap();
+    assert!(!text.contains("lanes"), "{text}");
 }

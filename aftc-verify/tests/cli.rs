@@ -466,3 +466,35 @@ fn an_interrupted_campaign_keeps_the_runs_it_finished() {
     }));
     assert!(d.join("out/campaign/margins.png").is_file());
 }
+
+/// `--lanes` reaches the runs and is written down: a lane campaign says so in
+/// `campaign.json`, its replay with `--lanes` gives the run's margin to the bit, and
+/// `summary.json` records whether a run used lanes.
+#[test]
+fn lanes_are_recorded_and_a_lane_campaign_replays_in_lanes() {
+    let d = scratch("lanes");
+    let draw = ["--t-end", "3", "--dwell", "1", "--lanes"];
+    let mut args = vec!["campaign", "--runs", "2", "--seed", "5"];
+    args.extend(draw);
+    let o = aftc(&args, &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let c = json(&d.join("out/campaign/campaign.json"));
+    assert_eq!(c["settings"]["lanes"], true);
+    let seed = c["runs"][0]["seed"].as_str().unwrap().to_string();
+    let mut args = vec!["simulate", "--replay", &seed, "--out", "replay"];
+    args.extend(draw);
+    let o = aftc(&args, &d);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let r = json(&d.join("replay/replay.json"));
+    assert_eq!(
+        r["result"]["worst_relative_margin"],
+        c["runs"][0]["worst_relative_margin"]
+    );
+    for (flags, lanes) in [(vec!["--lanes"], true), (vec![], false)] {
+        let mut args = vec!["simulate", "--t-end", "0.5", "--out", "run"];
+        args.extend(flags);
+        let o = aftc(&args, &d);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert_eq!(json(&d.join("run/summary.json"))["lanes"], lanes);
+    }
+}

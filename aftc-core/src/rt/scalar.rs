@@ -7,11 +7,12 @@
 //! [`Lanes`], `sqrt` and the arithmetic are IEEE-exact lane by lane; `exp`, `ln`, `sin`,
 //! `cos` and `atan2` are the vectorised polynomial approximations of the `wide` crate, and
 //! `tanh` is built on its `exp` (an odd series below |x| = 0.1): a few units in the last
-//! place from `libm`; `abs`, `sign`, `min`, `max`, `tan`, `powf` (as [`super::pow`]) and
-//! `select` run the scalar runtime on each lane.
+//! place from `libm`; `min`, `max` and `select` are comparisons and blends that give the
+//! bits of [`super::min`], [`super::max`] and [`super::select_index`] lane by lane; `abs`,
+//! `sign`, `tan` and `powf` (as [`super::pow`]) run the scalar runtime on each lane.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
-use wide::CmpLt;
+use wide::{CmpGe, CmpGt, CmpLt};
 
 /// A number type generated kernels are generic over: `f64` or [`Lanes`].
 pub trait Scalar:
@@ -200,18 +201,93 @@ impl Scalar for Lanes {
     }
     #[inline]
     fn min(self, b: Lanes) -> Lanes {
-        per_lane2(self, b, super::min)
+        // `rt::min` lane by lane: `a < b ? a : b`, NaN where either is NaN.
+        let m = self.cmp_lt(b).blend(self, b);
+        (self.is_nan() | b.is_nan()).blend(Lanes::splat(f64::NAN), m)
     }
     #[inline]
     fn max(self, b: Lanes) -> Lanes {
-        per_lane2(self, b, super::max)
+        // `rt::max` lane by lane: `a > b ? a : b`, NaN where either is NaN.
+        let m = self.cmp_gt(b).blend(self, b);
+        (self.is_nan() | b.is_nan()).blend(Lanes::splat(f64::NAN), m)
     }
     #[inline]
     fn select(k: Lanes, branches: &[Lanes]) -> Lanes {
-        let k = k.to_array();
-        Lanes::new(core::array::from_fn(|lane| {
-            let i = super::select_index(k[lane], branches.len());
-            branches.get(i).map_or(f64::NAN, |b| b.to_array()[lane])
-        }))
+        // `rt::select_index` lane by lane: branch `i` where `k ≥ i` (so `⌊k⌋ ≥ i`; never
+        // for NaN), the last for every larger `k`.
+        let first = branches.first().copied().unwrap_or(Lanes::splat(f64::NAN));
+        (1..branches.len()).fold(first, |acc, i| {
+            k.cmp_ge(Lanes::splat(i as f64)).blend(branches[i], acc)
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{LANES, Lanes, Scalar};
+
+    /// Values where `min`, `max` and selections are easy to get wrong.
+    const EDGES: [f64; 12] = [
+        f64::NAN,
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        0.5,
+        2.999_999,
+        3.0,
+        7.0,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        -f64::NAN,
+    ];
+
+    /// Every pair of edge values, four pairs at a time in lanes.
+    fn pairs() -> Vec<([f64; LANES], [f64; LANES])> {
+        let all: Vec<(f64, f64)> = EDGES
+            .iter()
+            .flat_map(|&a| EDGES.iter().map(move |&b| (a, b)))
+            .collect();
+        all.chunks(LANES)
+            .map(|c| {
+                let pick = |f: fn(&(f64, f64)) -> f64| std::array::from_fn(|i| f(&c[i % c.len()]));
+                (pick(|p| p.0), pick(|p| p.1))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn lane_min_max_give_the_bits_of_the_scalar_runtime() {
+        for (a, b) in pairs() {
+            let (la, lb) = (Lanes::new(a), Lanes::new(b));
+            let (min, max) = (
+                Scalar::min(la, lb).to_array(),
+                Scalar::max(la, lb).to_array(),
+            );
+            for i in 0..LANES {
+                assert_eq!(min[i].to_bits(), super::super::min(a[i], b[i]).to_bits());
+                assert_eq!(max[i].to_bits(), super::super::max(a[i], b[i]).to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn lane_selections_take_the_branch_of_the_scalar_runtime() {
+        for n in 1..=5 {
+            let branches: Vec<Lanes> = (0..n).map(|i| Lanes::splat(10.0 + i as f64)).collect();
+            let scalar: Vec<f64> = (0..n).map(|i| 10.0 + i as f64).collect();
+            for k in EDGES.chunks(LANES) {
+                let k: [f64; LANES] = std::array::from_fn(|i| k[i % k.len()]);
+                let got = <Lanes as Scalar>::select(Lanes::new(k), &branches).to_array();
+                for i in 0..LANES {
+                    assert_eq!(
+                        got[i],
+                        <f64 as Scalar>::select(k[i], &scalar),
+                        "k = {}",
+                        k[i]
+                    );
+                }
+            }
+        }
     }
 }

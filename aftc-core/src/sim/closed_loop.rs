@@ -176,23 +176,49 @@ impl core::fmt::Display for Stop {
 /// Per-robot buffers of one evaluation, kept for observers (traces, summaries).
 #[derive(Clone, Debug, Default)]
 pub struct Scratch {
-    /// Outputs of the controller block, per robot (as of the last step's start).
-    pub ctrl: Vec<Vec<f64>>,
-    /// Outputs of the plant block, per robot (as of the last step's start).
-    pub plant: Vec<Vec<f64>>,
+    /// Number of controller block outputs (the first of each robot's full outputs).
+    n_ctrl_out: usize,
     /// The shared kernel's outputs at the current stage.
     shared: Vec<f64>,
     /// The robots' own kernel inputs: `t`, leader inputs, regime, given channels.
     own: Vec<Vec<f64>>,
     /// The robots' state rates, then their exports, at the current stage.
     out: Vec<Vec<f64>>,
-    /// The robots' full kernel outputs.
+    /// The robots' full kernel outputs (as of the last step's start): the controller
+    /// block's outputs, then the plant block's.
     full: Vec<Vec<f64>>,
     /// Lane buffers: shared values, own inputs, state, outputs.
     lanes: [Vec<Lanes>; 4],
 }
 
-/// Robots evaluated together: one, or up to [`LANES`] of one rank in lanes.
+impl Scratch {
+    /// Robot `r`'s controller block outputs, as of the last step's start.
+    #[must_use]
+    pub fn ctrl(&self, r: usize) -> &[f64] {
+        &self.full[r][..self.n_ctrl_out]
+    }
+
+    /// Robot `r`'s plant block outputs, as of the last step's start.
+    #[must_use]
+    pub fn plant(&self, r: usize) -> &[f64] {
+        &self.full[r][self.n_ctrl_out..]
+    }
+
+    /// Robot `r`'s output `k` of block `b` (the controller or the plant), as of the last
+    /// step's start.
+    #[must_use]
+    pub fn output(&self, r: usize, b: Block, k: usize) -> f64 {
+        let at = if b == Block::Controller {
+            0
+        } else {
+            self.n_ctrl_out
+        };
+        self.full[r][at + k]
+    }
+}
+
+/// Robots evaluated together: one, or up to [`LANES`] in lanes (of one rank, unless every
+/// export is a plant state).
 #[derive(Clone, Debug)]
 struct Group {
     /// The robots (indices), in formation order.
@@ -233,14 +259,57 @@ fn all_finite(v: &[f64]) -> bool {
     acc.iter().sum::<f64>() + tail == 0.0
 }
 
+/// `dst[k]` = the `k`-th values of the four `rows`, lane `i` from `rows[i]`.
+fn gather(dst: &mut [Lanes], rows: [&[f64]; LANES]) {
+    let [a, b, c, d] = rows;
+    for ((((o, &a), &b), &c), &d) in dst.iter_mut().zip(a).zip(b).zip(c).zip(d) {
+        *o = Lanes::new([a, b, c, d]);
+    }
+}
+
+/// Lane `i` of `src` into the first values of `dst[robots[i]]`.
+fn scatter(src: &[Lanes], robots: &[usize], dst: &mut [Vec<f64>]) {
+    let n = src.len();
+    let full = <[usize; LANES]>::try_from(robots).ok();
+    if let Some([a, b, c, d]) = full.and_then(|idx| rows_mut(dst, idx)) {
+        let (a, b, c, d) = (&mut a[..n], &mut b[..n], &mut c[..n], &mut d[..n]);
+        for (k, v) in src.iter().enumerate() {
+            let v = v.as_array_ref();
+            (a[k], b[k], c[k], d[k]) = (v[0], v[1], v[2], v[3]);
+        }
+        return;
+    }
+    for (i, &r) in robots.iter().enumerate() {
+        for (d, v) in dst[r].iter_mut().zip(src) {
+            *d = v.as_array_ref()[i];
+        }
+    }
+}
+
+/// The rows `dst[i]` of the strictly increasing indices `idx`, if they are.
+fn rows_mut(dst: &mut [Vec<f64>], idx: [usize; LANES]) -> Option<[&mut Vec<f64>; LANES]> {
+    let (mut rest, mut next) = (dst, 0);
+    let mut rows = [None, None, None, None];
+    for (row, &i) in rows.iter_mut().zip(&idx) {
+        let (head, tail) = rest.split_at_mut((i + 1).checked_sub(next)?);
+        *row = head.last_mut();
+        (rest, next) = (tail, i + 1);
+    }
+    let [a, b, c, d] = rows;
+    Some([a?, b?, c?, d?])
+}
+
 /// Robot `r`'s rank: 1 for a follower of the reference, one more than its leader's else.
 fn rank(f: &Formation, r: usize) -> usize {
     f.leader[r].map_or(1, |j| rank(f, j) + 1)
 }
 
-/// Robots of one rank in groups of up to [`LANES`], ranks in order.
-fn lane_groups(f: &Formation, params: &[Vec<f64>]) -> Vec<Group> {
-    let ranks: Vec<usize> = (0..f.robots.len()).map(|r| rank(f, r)).collect();
+/// Robots of one rank in groups of up to [`LANES`], ranks in order; one rank for all
+/// when `flat` (the exports are states: no robot waits for its leader's kernel).
+fn lane_groups(f: &Formation, params: &[Vec<f64>], flat: bool) -> Vec<Group> {
+    let ranks: Vec<usize> = (0..f.robots.len())
+        .map(|r| if flat { 1 } else { rank(f, r) })
+        .collect();
     let mut order: Vec<usize> = (0..f.robots.len()).collect();
     order.sort_by_key(|&r| ranks[r]);
     let mut groups: Vec<Group> = Vec::new();
@@ -278,7 +347,7 @@ impl<'a> Loop<'a> {
         lanes: bool,
     ) -> Loop<'a> {
         let groups = if lanes {
-            lane_groups(formation, params)
+            lane_groups(formation, params, layout.export_states.is_some())
         } else {
             (0..formation.robots.len())
                 .map(|r| Group {
@@ -311,8 +380,7 @@ impl<'a> Loop<'a> {
         let (nc, np) = (l.outputs(Block::Controller), l.outputs(Block::Plant));
         let lane = |len: usize| vec![Lanes::ZERO; len];
         Scratch {
-            ctrl: vec![vec![0.0; nc]; n],
-            plant: vec![vec![0.0; np]; n],
+            n_ctrl_out: nc,
             shared: vec![0.0; l.n_shared],
             own: vec![vec![0.0; l.n_own]; n],
             out: vec![vec![0.0; l.n_states() + l.n_exports]; n],
@@ -346,19 +414,36 @@ impl<'a> Loop<'a> {
             .map_err(|e| self.model_error(t, 0, e))
     }
 
-    /// Robot `r`'s own inputs at `t` in `regime`: leaders' exports of this stage, and the
-    /// fault channels (by the spec's regime, or given by the fault source).
-    fn own_inputs(&self, t: f64, r: usize, regime: usize, s: &mut Scratch) -> Result<(), Stop> {
+    /// Robot `r`'s own inputs at `t` in `regime` with the formation in state `x`: leaders'
+    /// exports of this stage (read from the leader's state where they are states), and
+    /// the fault channels (by the spec's regime, or given by the fault source).
+    fn own_inputs(
+        &self,
+        t: f64,
+        (r, regime): (usize, usize),
+        x: &[f64],
+        s: &mut Scratch,
+    ) -> Result<(), Stop> {
         let l = self.layout;
         let ns = l.n_states();
         let own = &mut s.own[r];
-        let exports: &[f64] = match self.formation.leader[r] {
-            None => &s.shared,
-            Some(j) => &s.out[j][ns..],
-        };
         own[0] = t;
-        for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
-            *o = exports[e];
+        match (self.formation.leader[r], &l.export_states) {
+            (None, _) => {
+                for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
+                    *o = s.shared[e];
+                }
+            }
+            (Some(j), Some(states)) => {
+                for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
+                    *o = x[j * ns + states[e]];
+                }
+            }
+            (Some(j), None) => {
+                for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
+                    *o = s.out[j][ns + e];
+                }
+            }
         }
         let at = 1 + l.leader_map.len();
         match self.faults.spec_regime(r, regime) {
@@ -402,14 +487,8 @@ impl<'a> Loop<'a> {
         for (o, &v) in shared.iter_mut().zip(&s.shared) {
             *o = Lanes::splat(v);
         }
-        let rows = lane.map(|r| s.own[r].as_slice());
-        for (k, o) in own.iter_mut().enumerate() {
-            *o = Lanes::new(rows.map(|row| row[k]));
-        }
-        let rows = lane.map(|r| &x[r * n..(r + 1) * n]);
-        for (k, o) in state.iter_mut().enumerate() {
-            *o = Lanes::new(rows.map(|row| row[k]));
-        }
+        gather(own, lane.map(|r| s.own[r].as_slice()));
+        gather(state, lane.map(|r| &x[r * n..(r + 1) * n]));
         let len = match kernel {
             Kernel::Rates => n + self.layout.n_exports,
             Kernel::Full => out.len(),
@@ -422,12 +501,7 @@ impl<'a> Loop<'a> {
             Kernel::Rates => &mut s.out,
             Kernel::Full => &mut s.full,
         };
-        for (k, v) in s.lanes[3][..len].iter().enumerate() {
-            let v = v.to_array();
-            for (i, &r) in g.robots.iter().enumerate() {
-                dst[r][k] = v[i];
-            }
-        }
+        scatter(out, &g.robots, dst);
         if kernel == Kernel::Full {
             for &r in &g.robots {
                 finish(self, r, s)?;
@@ -454,7 +528,7 @@ impl<'a> Loop<'a> {
         let n = self.layout.n_states();
         for g in &self.groups {
             for &r in &g.robots {
-                self.own_inputs(t, r, regimes[r], s)?;
+                self.own_inputs(t, (r, regimes[r]), x, s)?;
             }
             self.group(Kernel::Rates, t, g, x, s, &mut |_, _, _| Ok(()))?;
             for &r in &g.robots {
@@ -483,7 +557,7 @@ impl<'a> Loop<'a> {
         let n = self.layout.n_states();
         for g in &self.groups {
             for &r in &g.robots {
-                self.own_inputs(t, r, regimes[r], s)?;
+                self.own_inputs(t, (r, regimes[r]), x, s)?;
             }
             self.group(Kernel::Full, t, g, x, s, &mut |lp, r, s| {
                 lp.split_full(r, s)
@@ -499,14 +573,12 @@ impl<'a> Loop<'a> {
     /// and its rates and exports.
     fn split_full(&self, r: usize, s: &mut Scratch) -> Result<(), Stop> {
         let l = self.layout;
-        let nc = s.ctrl[r].len();
-        s.ctrl[r].copy_from_slice(&s.full[r][..nc]);
-        s.plant[r].copy_from_slice(&s.full[r][nc..]);
         let out = &mut s.out[r];
         let (rates, exports) = out.split_at_mut(l.n_states());
-        rates[..l.n_plant].copy_from_slice(&s.plant[r][..l.n_plant]);
-        rates[l.n_plant..].copy_from_slice(&s.ctrl[r][l.ctrl_rates.clone()]);
-        exports.copy_from_slice(&s.plant[r][l.plant_exports.clone()]);
+        let (ctrl, plant) = s.full[r].split_at(s.n_ctrl_out);
+        rates[..l.n_plant].copy_from_slice(&plant[..l.n_plant]);
+        rates[l.n_plant..].copy_from_slice(&ctrl[l.ctrl_rates.clone()]);
+        exports.copy_from_slice(&plant[l.plant_exports.clone()]);
         Ok(())
     }
 
@@ -514,7 +586,7 @@ impl<'a> Loop<'a> {
     /// kept.
     fn check(&self, t: f64, r: usize, x: &[f64], s: &Scratch) -> Result<(), Stop> {
         let l = self.layout;
-        if all_finite(x) && all_finite(&s.ctrl[r]) && all_finite(&s.plant[r]) {
+        if all_finite(x) && all_finite(&s.full[r]) {
             return self.check_domains(t, r, s, false);
         }
         // A signal that left its domain explains the non-finite values it made (a barrier's
@@ -524,7 +596,7 @@ impl<'a> Loop<'a> {
             let kind = StopKind::NonFinite { value: x[k] };
             return Err(self.stop(t, r, &l.state_names[k], kind));
         }
-        for (b, out) in [(Block::Controller, &s.ctrl[r]), (Block::Plant, &s.plant[r])] {
+        for (b, out) in [(Block::Controller, s.ctrl(r)), (Block::Plant, s.plant(r))] {
             if let Some(k) = out.iter().position(|v| !v.is_finite()) {
                 let kind = StopKind::NonFinite { value: out[k] };
                 return Err(self.stop(t, r, l.out_name(b, k), kind));
@@ -537,12 +609,7 @@ impl<'a> Loop<'a> {
     /// `finite_only`).
     fn check_domains(&self, t: f64, r: usize, s: &Scratch, finite_only: bool) -> Result<(), Stop> {
         for c in &self.layout.domains {
-            let out = if c.block == Block::Controller {
-                &s.ctrl[r]
-            } else {
-                &s.plant[r]
-            };
-            let (v, lo, hi) = (out[c.value], out[c.lo], out[c.hi]);
+            let (v, lo, hi) = c.values(s, r);
             let judged = !finite_only || v.is_finite();
             if judged && !(v > lo && v < hi) {
                 return Err(self.stop(t, r, &c.name, StopKind::LeftDomain { value: v, lo, hi }));
@@ -567,9 +634,15 @@ impl<'a> Loop<'a> {
         self.shared(t0, s)?;
         let nl = l.leader_map.len();
         for r in 0..self.robots() {
+            self.eval(
+                Block::PlantInit,
+                t0,
+                r,
+                &[],
+                &mut x[r * n..r * n + l.n_plant],
+            )?;
+            self.own_inputs(t0, (r, regimes[r]), x, s)?;
             let xr = &mut x[r * n..(r + 1) * n];
-            self.eval(Block::PlantInit, t0, r, &[], &mut xr[..l.n_plant])?;
-            self.own_inputs(t0, r, regimes[r], s)?;
             let input = [&s.own[r][..1 + nl], &xr[..l.n_plant]].concat();
             let mut meas = vec![0.0; l.n_measures];
             self.eval(Block::Measure, t0, r, &input, &mut meas)?;
@@ -605,6 +678,71 @@ impl<'a> Loop<'a> {
                 StopKind::NonFinite { value: out[k] },
             )),
             None => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::program::{Interp, Program};
+    use crate::spec::Spec;
+
+    /// The closed loop's rates through `lp` at its initial state (at `t` = 0.5 s), as bits.
+    fn rates(lp: &Loop<'_>) -> Vec<u64> {
+        let n = lp.robots() * lp.layout.n_states();
+        let (mut x, mut dx) = (vec![0.0; n], vec![0.0; n]);
+        let mut s = lp.scratch();
+        let regimes = vec![1; lp.robots()];
+        lp.init(0.0, &regimes, &mut x, &mut s).unwrap();
+        lp.stage(0.5, &regimes, &x, &mut dx, &mut s).unwrap();
+        dx.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// Where the exports are plant states, followers read them from their leaders' states
+    /// at the stage: the same bits as the leaders' kernel outputs, alone and in lanes, so
+    /// every robot of the paper's formation (followers of followers included) shares one
+    /// group of lanes.
+    #[test]
+    fn exports_read_from_the_leaders_states_are_their_kernel_outputs() {
+        let spec = Spec::default_spec().unwrap();
+        let prog = Program::new(&spec).unwrap();
+        let model = Interp::new(prog.clone());
+        let layout = Layout::new(&spec, &prog);
+        assert!(layout.export_states.is_some());
+        let ranked = Layout {
+            export_states: None,
+            ..layout.clone()
+        };
+        let formation = Formation::from_spec(&spec);
+        let params = spec.param_table(None, &[]).unwrap().values;
+        let faults = SpecFaults {
+            faults: &spec.faults,
+            model: &model,
+        };
+        let lp = |layout, lanes| Loop::new(&model, layout, &formation, &params, &faults, lanes);
+        let (flat, by_rank) = (lp(&layout, true), lp(&ranked, true));
+        assert_eq!((flat.groups.len(), by_rank.groups.len()), (1, 2));
+        assert_eq!(rates(&flat), rates(&by_rank));
+        assert_eq!(rates(&lp(&layout, false)), rates(&lp(&ranked, false)));
+    }
+
+    /// Lanes scatter into the rows of their robots, in a full group and in a partial one.
+    #[test]
+    fn lanes_scatter_into_their_robots_rows() {
+        let src: Vec<Lanes> = (0..3)
+            .map(|k| Lanes::new(std::array::from_fn(|i| (10 * k + i) as f64)))
+            .collect();
+        for robots in [vec![0, 2, 3, 5], vec![1, 4], vec![5, 3, 2, 0]] {
+            let mut dst = vec![vec![-1.0; 3]; 6];
+            scatter(&src, &robots, &mut dst);
+            for (r, row) in dst.iter().enumerate() {
+                let want: Vec<f64> = match robots.iter().position(|&x| x == r) {
+                    Some(i) => (0..3).map(|k| (10 * k + i) as f64).collect(),
+                    None => vec![-1.0; 3],
+                };
+                assert_eq!(row, &want, "robots {robots:?}, row {r}");
+            }
         }
     }
 }

@@ -135,7 +135,7 @@ pub fn run(
 /// The first bound the initial state violates, as a message.
 fn obs_initial_violation(obs: &mut Observer<'_>, x: &[f64], s: &Scratch) -> Option<String> {
     obs.observe(0.0, x, s, false);
-    let bad = obs.summary.margins.iter().find(|m| !m.kept)?;
+    let bad = obs.margins().iter().find(|m| !m.kept)?;
     Some(format!(
         "robot {}: `{}` is outside its {} at t = 0 (margin {:.6})",
         bad.robot, bad.signal, bad.kind, bad.tightest.value

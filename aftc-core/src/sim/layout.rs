@@ -21,6 +21,16 @@ pub struct Check {
     pub hi: usize,
 }
 
+impl Check {
+    /// Robot `r`'s value of the signal and the ends of its interval, as of the last step's
+    /// start.
+    #[must_use]
+    pub fn values(&self, s: &super::closed_loop::Scratch, r: usize) -> (f64, f64, f64) {
+        let v = |k| s.output(r, self.block, k);
+        (v(self.value), v(self.lo), v(self.hi))
+    }
+}
+
 /// Where a trace column's value comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Source {
@@ -56,6 +66,10 @@ pub struct Layout {
     pub ctrl_rates: Range<usize>,
     /// Plant block: where the exports are.
     pub plant_exports: Range<usize>,
+    /// For each export, the plant state it is, when every export is one (then a
+    /// follower reads its leader's state at the stage, and need not wait for the leader's
+    /// kernel: every robot is one rank for the lanes).
+    pub export_states: Option<Vec<usize>>,
     /// Outputs of the shared kernel (the reference's, then the shared signals).
     pub n_shared: usize,
     /// Own inputs of a robot kernel: `t`, leader inputs, regime, given channels.
@@ -100,6 +114,18 @@ fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
         .collect()
 }
 
+/// The plant state each export is, if every export is a plant state.
+fn export_states(spec: &Spec, p: &Program) -> Option<Vec<usize>> {
+    let outs = &p.block(Block::Plant).outputs;
+    outs[roles(p, Block::Plant, Role::Export)]
+        .iter()
+        .map(|o| match p.graph.node(o.expr) {
+            crate::expr::Node::Var(s) => spec.plant.states.iter().position(|x| x.def.sym == *s),
+            _ => None,
+        })
+        .collect()
+}
+
 impl Layout {
     /// Resolves the tables of `spec`'s program.
     #[must_use]
@@ -133,6 +159,7 @@ impl Layout {
             n_channels: spec.faults.channels.len(),
             ctrl_rates: roles(p, Block::Controller, Role::Rate),
             plant_exports: roles(p, Block::Plant, Role::Export),
+            export_states: export_states(spec, p),
             n_shared: p.fused.shared.outputs.len(),
             n_own: p.fused.own.len(),
             given_regime: p.fused.given_regime,

@@ -62,10 +62,15 @@ pub struct Settings {
     pub t_end: f64,
     /// Integration method.
     pub integrator: Integrator,
-    /// Evaluate the robots of each rank four at a time in SIMD lanes ([`crate::rt::Lanes`]:
-    /// faster, a few units in the last place from the scalar `f64` path, which is the
-    /// reference) instead of one by one.
+    /// Evaluate the robots four at a time in SIMD lanes ([`crate::rt::Lanes`]: faster, a
+    /// few units in the last place per evaluation from the scalar `f64` path, which is the
+    /// reference) instead of one by one: all robots together when every export is a plant
+    /// state, else the robots of each rank.
     pub lanes: bool,
+    /// Whether the summary records the ranges of the actuator signals and of the
+    /// controller states ([`Summary::outputs`], [`Summary::states`]) at every step; a
+    /// campaign, which reports margins only, leaves them out.
+    pub ranges: bool,
     /// Interval between trace rows, seconds.
     pub output: f64,
     /// Errors after this time count as "after the transient", seconds.
@@ -135,6 +140,7 @@ impl Settings {
             t_end: d.t_end,
             integrator: Integrator::Rk4 { dt: d.dt },
             lanes: false,
+            ranges: true,
             output: d.output,
             transient: d.transient,
             trace,
@@ -254,14 +260,12 @@ pub fn simulate_with(
         &layout,
         &formation.robots,
         &settings.trace,
-        settings.transient,
+        (settings.transient, settings.ranges),
     )
     .and_then(|o| o.with_envelope(&settings.envelope))
     .map_err(SimError::Setting)?;
     let mut run = integrate::run(&lp, settings, &mut obs, progress)?;
-    run.trace = obs.trace;
-    run.envelope = obs.envelope;
-    run.summary = obs.summary;
+    (run.trace, run.envelope, run.summary) = obs.into_parts();
     Ok(run)
 }
 

@@ -194,12 +194,18 @@ pub struct Observer<'a> {
     /// Extremes of the envelope's values since the last row (lows, then highs).
     bin: Vec<f64>,
     transient: f64,
+    /// Whether the summary records ranges.
+    ranges: bool,
+    /// The ranges of the actuator signals and of the controller states, robot by robot
+    /// (written into the summary by [`Observer::into_parts`]).
+    outputs: Ranges,
+    states: Ranges,
     /// The trace so far.
-    pub trace: Trace,
+    trace: Trace,
     /// The envelope so far, one bin per row of the trace.
-    pub envelope: Envelope,
-    /// The summary so far.
-    pub summary: Summary,
+    envelope: Envelope,
+    /// The summary so far: its margins (the ranges are in `outputs` and `states`).
+    summary: Summary,
 }
 
 fn range(name: &str, robot: u32) -> Range {
@@ -212,20 +218,60 @@ fn range(name: &str, robot: u32) -> Range {
     }
 }
 
-fn update(r: &mut Range, v: f64, t: f64) {
-    r.min = r.min.min(v);
-    r.max = r.max.max(v);
-    if v.abs() > r.max_abs.value {
+/// Running ranges of some values, one array per quantity so that widening them by a slice
+/// of values is one vectorised loop: smallest, largest, and largest |·| with its time.
+#[derive(Clone, Debug, Default)]
+struct Ranges {
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    top: Vec<f64>,
+    top_t: Vec<f64>,
+}
+
+impl Ranges {
+    /// `n` ranges that every value widens.
+    fn new(n: usize) -> Ranges {
+        Ranges {
+            lo: vec![f64::INFINITY; n],
+            hi: vec![f64::NEG_INFINITY; n],
+            top: vec![0.0; n],
+            top_t: vec![f64::NAN; n],
+        }
+    }
+
+    /// Widens ranges `at..at + v.len()` by the values `v` at `t` (a NaN widens nothing).
+    fn widen(&mut self, at: usize, v: &[f64], t: f64) {
+        let n = v.len();
+        let lo = &mut self.lo[at..at + n];
+        let hi = &mut self.hi[at..at + n];
+        let top = &mut self.top[at..at + n];
+        let top_t = &mut self.top_t[at..at + n];
+        for i in 0..n {
+            let x = v[i];
+            lo[i] = if x < lo[i] { x } else { lo[i] };
+            hi[i] = if x > hi[i] { x } else { hi[i] };
+            let up = x.abs() > top[i];
+            top[i] = if up { x.abs() } else { top[i] };
+            top_t[i] = if up { t } else { top_t[i] };
+        }
+    }
+
+    /// Range `k` into `r`.
+    fn write(&self, k: usize, r: &mut Range) {
+        r.min = self.lo[k];
+        r.max = self.hi[k];
         r.max_abs = Extreme {
-            value: v.abs(),
-            t,
+            value: self.top[k],
+            t: self.top_t[k],
             robot: r.robot,
         };
     }
 }
 
 impl<'a> Observer<'a> {
-    /// An observer recording `trace` names of every robot.
+    /// An observer recording `trace` names of every robot, with errors after `transient`
+    /// seconds counted as after the transient, and the ranges of the actuator signals and
+    /// controller states when `ranges`.
     ///
     /// # Errors
     /// The first trace name that is not a per-robot value.
@@ -233,7 +279,7 @@ impl<'a> Observer<'a> {
         layout: &'a Layout,
         robots: &'a [u32],
         trace: &[String],
-        transient: f64,
+        (transient, ranges): (f64, bool),
     ) -> Result<Self, String> {
         let (sources, names) = per_robot_sources(layout, robots, trace)?;
         let mut columns = vec!["t".to_string()];
@@ -255,6 +301,9 @@ impl<'a> Observer<'a> {
                     });
                 }
             }
+            if !ranges {
+                continue;
+            }
             let ctrl = Block::Controller;
             summary
                 .outputs
@@ -272,6 +321,9 @@ impl<'a> Observer<'a> {
             fast: Vec::new(),
             bin: Vec::new(),
             transient,
+            ranges,
+            outputs: Ranges::new(summary.outputs.len()),
+            states: Ranges::new(summary.states.len()),
             trace: Trace {
                 columns,
                 data: Vec::new(),
@@ -305,19 +357,11 @@ impl<'a> Observer<'a> {
                 let m = &mut self.summary.margins[r * per_robot_margins + k];
                 margin(m, c, s, r, t, t >= self.transient);
             }
-            for k in 0..l.n_outputs {
-                update(
-                    &mut self.summary.outputs[r * l.n_outputs + k],
-                    s.ctrl[r][k],
-                    t,
-                );
-            }
-            for k in 0..l.n_ctrl {
-                update(
-                    &mut self.summary.states[r * l.n_ctrl + k],
-                    x[r * n + l.n_plant + k],
-                    t,
-                );
+            if self.ranges {
+                let (no, nc) = (l.n_outputs, l.n_ctrl);
+                self.outputs.widen(r * no, &s.ctrl(r)[..no], t);
+                self.states
+                    .widen(r * nc, &x[r * n + l.n_plant..(r + 1) * n], t);
             }
         }
         self.widen_bin(x, s);
@@ -330,6 +374,24 @@ impl<'a> Observer<'a> {
             self.envelope.hi.extend_from_slice(&self.bin[m..]);
             self.bin = empty_bin(m);
         }
+    }
+
+    /// The margins so far, per robot (domains, then bounds).
+    #[must_use]
+    pub fn margins(&self) -> &[Margin] {
+        &self.summary.margins
+    }
+
+    /// What was recorded: the trace, the envelope and the summary.
+    #[must_use]
+    pub fn into_parts(mut self) -> (Trace, Envelope, Summary) {
+        for (k, r) in self.summary.outputs.iter_mut().enumerate() {
+            self.outputs.write(k, r);
+        }
+        for (k, r) in self.summary.states.iter_mut().enumerate() {
+            self.states.write(k, r);
+        }
+        (self.trace, self.envelope, self.summary)
     }
 
     fn widen_bin(&mut self, x: &[f64], s: &Scratch) {
@@ -405,8 +467,8 @@ fn per_robot_values<'a>(
         let r = i / per;
         match *src {
             Source::State(k) => x[r * n + k],
-            Source::Controller(k) => s.ctrl[r][k],
-            Source::Plant(k) => s.plant[r][k],
+            Source::Controller(k) => s.output(r, Block::Controller, k),
+            Source::Plant(k) => s.output(r, Block::Plant, k),
         }
     })
 }
@@ -419,12 +481,8 @@ fn empty_bin(m: usize) -> Vec<f64> {
 }
 
 fn margin(m: &mut Margin, c: &Check, s: &Scratch, r: usize, t: f64, after: bool) {
-    let out = if c.block == Block::Controller {
-        &s.ctrl[r]
-    } else {
-        &s.plant[r]
-    };
-    record(m, out[c.value], out[c.lo], out[c.hi], t, after);
+    let (v, lo, hi) = c.values(s, r);
+    record(m, v, lo, hi, t, after);
 }
 
 /// Records the value `v` of a signal that must stay in `(lo, hi)` at `t`.

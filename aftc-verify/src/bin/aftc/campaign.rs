@@ -36,7 +36,7 @@ fn campaign_settings(
     runs: usize,
     seed: u64,
     t_end: Option<f64>,
-    mode: Option<&str>,
+    (mode, lanes): (Option<&str>, bool),
     d: &DrawArgs,
 ) -> CampaignSettings {
     CampaignSettings {
@@ -49,6 +49,7 @@ fn campaign_settings(
         pose_jitter: d.pose_jitter.unwrap_or(0.5),
         initial_margin: d.initial_margin.unwrap_or(0.1),
         mode: mode.map(str::to_string),
+        lanes,
     }
 }
 
@@ -59,7 +60,14 @@ fn margin_text(m: Option<f64>) -> String {
 
 /// `aftc simulate --replay SEED`.
 pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miette::Result<End> {
-    let s = campaign_settings(spec, 1, seed, a.t_end, a.mode.as_deref(), &a.draw);
+    let s = campaign_settings(
+        spec,
+        1,
+        seed,
+        a.t_end,
+        (a.mode.as_deref(), a.lanes),
+        &a.draw,
+    );
     (s.check_ranges()
         .and_then(|()| check_mode(spec, s.mode.as_deref())))
     .unwrap_or_else(|e| checks::usage("simulate", e));
@@ -120,7 +128,14 @@ pub fn campaign_cmd(a: &CampaignArgs, stop: &Interrupt) -> miette::Result<End> {
         return Ok(End::Completed);
     }
     let spec = load_spec(a.spec.as_deref())?;
-    let s = campaign_settings(&spec, a.runs, a.seed, a.t_end, a.mode.as_deref(), &a.draw);
+    let s = campaign_settings(
+        &spec,
+        a.runs,
+        a.seed,
+        a.t_end,
+        (a.mode.as_deref(), a.lanes),
+        &a.draw,
+    );
     s.check(&spec)
         .unwrap_or_else(|e| checks::usage("campaign", e));
     let staged = Staged::new(&a.out).map_err(err)?;
@@ -223,8 +238,9 @@ fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
         .mode
         .as_ref()
         .map_or(String::new(), |m| format!(" --mode {m}"));
+    let lanes = if s.lanes { " --lanes" } else { "" };
     let draw = format!(
-        "--rho-min {} --zeta-max {} --dwell {} --pose-jitter {} --initial-margin {} --t-end {}{mode}",
+        "--rho-min {} --zeta-max {} --dwell {} --pose-jitter {} --initial-margin {} --t-end {}{mode}{lanes}",
         s.rho_min, s.zeta_max, s.dwell, s.pose_jitter, s.initial_margin, s.t_end
     );
     for seed in r.failures().iter().take(10) {

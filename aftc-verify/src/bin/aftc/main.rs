@@ -110,6 +110,10 @@ struct SimArgs {
     /// Output directory (replaced as a whole when the run is done).
     #[arg(long, default_value = "out")]
     out: PathBuf,
+    /// Evaluate the robots four at a time in SIMD lanes (faster; the `f64` path, one robot
+    /// at a time, is the reference: see the README's Performance section).
+    #[arg(long)]
+    lanes: bool,
     /// Replay run SEED of a campaign (hex `0x…` or decimal; with the campaign's draw flags).
     #[arg(long, value_parser = aftc_verify::campaign::seed_text::parse)]
     replay: Option<u64>,
@@ -161,6 +165,10 @@ struct CampaignArgs {
     /// A mode of the spec every run uses (li2023: `aftc`, `traditional`, `corrected`).
     #[arg(long)]
     mode: Option<String>,
+    /// Evaluate each run's robots four at a time in SIMD lanes (faster; the `f64` path is
+    /// the reference).
+    #[arg(long)]
+    lanes: bool,
     #[command(flatten)]
     draw: DrawArgs,
     /// Output directory (replaced as a whole when the campaign is done).
@@ -227,7 +235,29 @@ fn derive_cmd(spec: Option<&std::path::Path>, function: Option<&str>) -> miette:
     Ok(End::Completed)
 }
 
+/// An error when this CPU lacks an instruction set the build was compiled for (x86-64
+/// builds of the workspace target x86-64-v3: see `.cargo/config.toml`).
+fn unsupported_cpu() -> Option<String> {
+    #[cfg(all(
+        target_arch = "x86_64",
+        target_feature = "avx2",
+        target_feature = "fma"
+    ))]
+    if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
+        return Some(
+            "this aftc was built for x86-64-v3 (AVX2, FMA), which this CPU does not have; \
+             rebuild it with `RUSTFLAGS=\"\" cargo build --release`"
+                .to_string(),
+        );
+    }
+    None
+}
+
 fn main() -> ExitCode {
+    if let Some(e) = unsupported_cpu() {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
     let stop = Interrupt::default();
     let cli = Cli::parse();
     handle_sigint(&stop);

@@ -45,6 +45,7 @@ fn settings(spec: &Spec, a: &SimArgs, stop: &Interrupt) -> Settings {
         _ => {}
     }
     s.interrupt = stop.clone();
+    s.lanes = a.lanes;
     s
 }
 
