@@ -420,30 +420,24 @@ impl<'a> Loop<'a> {
     fn own_inputs(
         &self,
         t: f64,
-        (r, regime): (usize, usize),
+        r: usize,
+        regime: usize,
         x: &[f64],
         s: &mut Scratch,
     ) -> Result<(), Stop> {
         let l = self.layout;
         let ns = l.n_states();
+        // Where the leader's exports are, and where export `e` is among them.
+        let (exports, slot): (&[f64], Option<&[usize]>) =
+            match (self.formation.leader[r], &l.export_states) {
+                (None, _) => (&s.shared, None),
+                (Some(j), Some(states)) => (&x[j * ns..(j + 1) * ns], Some(states)),
+                (Some(j), None) => (&s.out[j][ns..], None),
+            };
         let own = &mut s.own[r];
         own[0] = t;
-        match (self.formation.leader[r], &l.export_states) {
-            (None, _) => {
-                for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
-                    *o = s.shared[e];
-                }
-            }
-            (Some(j), Some(states)) => {
-                for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
-                    *o = x[j * ns + states[e]];
-                }
-            }
-            (Some(j), None) => {
-                for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
-                    *o = s.out[j][ns + e];
-                }
-            }
+        for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
+            *o = exports[slot.map_or(e, |k| k[e])];
         }
         let at = 1 + l.leader_map.len();
         match self.faults.spec_regime(r, regime) {
@@ -528,7 +522,7 @@ impl<'a> Loop<'a> {
         let n = self.layout.n_states();
         for g in &self.groups {
             for &r in &g.robots {
-                self.own_inputs(t, (r, regimes[r]), x, s)?;
+                self.own_inputs(t, r, regimes[r], x, s)?;
             }
             self.group(Kernel::Rates, t, g, x, s, &mut |_, _, _| Ok(()))?;
             for &r in &g.robots {
@@ -557,7 +551,7 @@ impl<'a> Loop<'a> {
         let n = self.layout.n_states();
         for g in &self.groups {
             for &r in &g.robots {
-                self.own_inputs(t, (r, regimes[r]), x, s)?;
+                self.own_inputs(t, r, regimes[r], x, s)?;
             }
             self.group(Kernel::Full, t, g, x, s, &mut |lp, r, s| {
                 lp.split_full(r, s)
@@ -641,7 +635,7 @@ impl<'a> Loop<'a> {
                 &[],
                 &mut x[r * n..r * n + l.n_plant],
             )?;
-            self.own_inputs(t0, (r, regimes[r]), x, s)?;
+            self.own_inputs(t0, r, regimes[r], x, s)?;
             let xr = &mut x[r * n..(r + 1) * n];
             let input = [&s.own[r][..1 + nl], &xr[..l.n_plant]].concat();
             let mut meas = vec![0.0; l.n_measures];

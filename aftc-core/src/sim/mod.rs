@@ -260,7 +260,8 @@ pub fn simulate_with(
         &layout,
         &formation.robots,
         &settings.trace,
-        (settings.transient, settings.ranges),
+        settings.transient,
+        settings.ranges,
     )
     .and_then(|o| o.with_envelope(&settings.envelope))
     .map_err(SimError::Setting)?;

@@ -279,7 +279,8 @@ impl<'a> Observer<'a> {
         layout: &'a Layout,
         robots: &'a [u32],
         trace: &[String],
-        (transient, ranges): (f64, bool),
+        transient: f64,
+        ranges: bool,
     ) -> Result<Self, String> {
         let (sources, names) = per_robot_sources(layout, robots, trace)?;
         let mut columns = vec!["t".to_string()];

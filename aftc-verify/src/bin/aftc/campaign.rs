@@ -36,7 +36,8 @@ fn campaign_settings(
     runs: usize,
     seed: u64,
     t_end: Option<f64>,
-    (mode, lanes): (Option<&str>, bool),
+    mode: Option<&str>,
+    lanes: bool,
     d: &DrawArgs,
 ) -> CampaignSettings {
     CampaignSettings {
@@ -60,14 +61,7 @@ fn margin_text(m: Option<f64>) -> String {
 
 /// `aftc simulate --replay SEED`.
 pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miette::Result<End> {
-    let s = campaign_settings(
-        spec,
-        1,
-        seed,
-        a.t_end,
-        (a.mode.as_deref(), a.lanes),
-        &a.draw,
-    );
+    let s = campaign_settings(spec, 1, seed, a.t_end, a.mode.as_deref(), a.lanes, &a.draw);
     (s.check_ranges()
         .and_then(|()| check_mode(spec, s.mode.as_deref())))
     .unwrap_or_else(|e| checks::usage("simulate", e));
@@ -133,7 +127,8 @@ pub fn campaign_cmd(a: &CampaignArgs, stop: &Interrupt) -> miette::Result<End> {
         a.runs,
         a.seed,
         a.t_end,
-        (a.mode.as_deref(), a.lanes),
+        a.mode.as_deref(),
+        a.lanes,
         &a.draw,
     );
     s.check(&spec)
