@@ -6,8 +6,9 @@
 //! there the stop conditions are checked: a non-finite state or output, or a signal outside
 //! its domain.
 
+use super::lanes::{Group, gather, lane_groups, scatter};
 use super::layout::Layout;
-use crate::rt::{Block, Kernel, LANES, Lanes, Model, SizeError};
+use crate::rt::{Block, Kernel, Lanes, Model, SizeError};
 
 /// Who follows whom: robot numbers and, for each, the index of its leader (`None`: the
 /// reference robot). Leaders come before their followers.
@@ -64,6 +65,13 @@ pub trait FaultSource: Sync {
     fn next_switch(&self, t: f64) -> Option<f64>;
     /// The regime of robot `robot` at `t` (held over a step).
     fn regime(&self, robot: usize, t: f64) -> usize;
+    /// Every robot's regime at `t` into `regimes` (one per robot): by default
+    /// [`FaultSource::regime`] robot by robot.
+    fn regimes(&self, t: f64, regimes: &mut [usize]) {
+        for (r, g) in regimes.iter_mut().enumerate() {
+            *g = self.regime(r, t);
+        }
+    }
     /// The regime of the spec's own fault schedule whose channels robot `robot` has in
     /// `regime`, if they are the spec's (the robot's kernel then computes them itself);
     /// `None` (the default): the simulator asks [`FaultSource::channels`].
@@ -99,6 +107,9 @@ impl FaultSource for SpecFaults<'_> {
     }
     fn regime(&self, _: usize, t: f64) -> usize {
         self.faults.regime(t)
+    }
+    fn regimes(&self, t: f64, regimes: &mut [usize]) {
+        regimes.fill(self.faults.regime(t));
     }
     fn spec_regime(&self, _: usize, regime: usize) -> Option<usize> {
         Some(regime)
@@ -177,18 +188,20 @@ impl core::fmt::Display for Stop {
 #[derive(Clone, Debug, Default)]
 pub struct Scratch {
     /// Number of controller block outputs (the first of each robot's full outputs).
-    n_ctrl_out: usize,
-    /// The shared kernel's outputs at the current stage.
-    shared: Vec<f64>,
+    pub(super) n_ctrl_out: usize,
+    /// The shared kernel's outputs at the current stage (in lanes: `lanes[0]`).
+    pub(super) shared: Vec<f64>,
+    /// The time of `shared`, once computed, seconds.
+    shared_t: Option<f64>,
     /// The robots' own kernel inputs: `t`, leader inputs, regime, given channels.
-    own: Vec<Vec<f64>>,
+    pub(super) own: Vec<Vec<f64>>,
     /// The robots' state rates, then their exports, at the current stage.
     out: Vec<Vec<f64>>,
     /// The robots' full kernel outputs (as of the last step's start): the controller
     /// block's outputs, then the plant block's.
-    full: Vec<Vec<f64>>,
+    pub(super) full: Vec<Vec<f64>>,
     /// Lane buffers: shared values, own inputs, state, outputs.
-    lanes: [Vec<Lanes>; 4],
+    pub(super) lanes: [Vec<Lanes>; 4],
 }
 
 impl Scratch {
@@ -217,17 +230,6 @@ impl Scratch {
     }
 }
 
-/// Robots evaluated together: one, or up to [`LANES`] in lanes (of one rank, unless every
-/// export is a plant state).
-#[derive(Clone, Debug)]
-struct Group {
-    /// The robots (indices), in formation order.
-    robots: Vec<usize>,
-    /// Their parameters, lane `k` = robot `robots[k]` (empty for a scalar group); unused
-    /// lanes repeat the first robot.
-    params: Vec<Lanes>,
-}
-
 /// The closed loop of a formation.
 pub struct Loop<'a> {
     /// The model (generated or interpreted).
@@ -241,7 +243,7 @@ pub struct Loop<'a> {
     /// The fault channels.
     pub faults: &'a dyn FaultSource,
     /// The robots in evaluation order, alone or in lanes.
-    groups: Vec<Group>,
+    pub(super) groups: Vec<Group>,
 }
 
 /// Whether every value of `v` is finite: `v·0` is 0 for a finite `v` and NaN otherwise, and
@@ -259,81 +261,6 @@ fn all_finite(v: &[f64]) -> bool {
     acc.iter().sum::<f64>() + tail == 0.0
 }
 
-/// `dst[k]` = the `k`-th values of the four `rows`, lane `i` from `rows[i]`.
-fn gather(dst: &mut [Lanes], rows: [&[f64]; LANES]) {
-    let [a, b, c, d] = rows;
-    for ((((o, &a), &b), &c), &d) in dst.iter_mut().zip(a).zip(b).zip(c).zip(d) {
-        *o = Lanes::new([a, b, c, d]);
-    }
-}
-
-/// Lane `i` of `src` into the first values of `dst[robots[i]]`.
-fn scatter(src: &[Lanes], robots: &[usize], dst: &mut [Vec<f64>]) {
-    let n = src.len();
-    let full = <[usize; LANES]>::try_from(robots).ok();
-    if let Some([a, b, c, d]) = full.and_then(|idx| rows_mut(dst, idx)) {
-        let (a, b, c, d) = (&mut a[..n], &mut b[..n], &mut c[..n], &mut d[..n]);
-        for (k, v) in src.iter().enumerate() {
-            let v = v.as_array_ref();
-            (a[k], b[k], c[k], d[k]) = (v[0], v[1], v[2], v[3]);
-        }
-        return;
-    }
-    for (i, &r) in robots.iter().enumerate() {
-        for (d, v) in dst[r].iter_mut().zip(src) {
-            *d = v.as_array_ref()[i];
-        }
-    }
-}
-
-/// The rows `dst[i]` of the strictly increasing indices `idx`, if they are.
-fn rows_mut(dst: &mut [Vec<f64>], idx: [usize; LANES]) -> Option<[&mut Vec<f64>; LANES]> {
-    let (mut rest, mut next) = (dst, 0);
-    let mut rows = [None, None, None, None];
-    for (row, &i) in rows.iter_mut().zip(&idx) {
-        let (head, tail) = rest.split_at_mut((i + 1).checked_sub(next)?);
-        *row = head.last_mut();
-        (rest, next) = (tail, i + 1);
-    }
-    let [a, b, c, d] = rows;
-    Some([a?, b?, c?, d?])
-}
-
-/// Robot `r`'s rank: 1 for a follower of the reference, one more than its leader's else.
-fn rank(f: &Formation, r: usize) -> usize {
-    f.leader[r].map_or(1, |j| rank(f, j) + 1)
-}
-
-/// Robots of one rank in groups of up to [`LANES`], ranks in order; one rank for all
-/// when `flat` (the exports are states: no robot waits for its leader's kernel).
-fn lane_groups(f: &Formation, params: &[Vec<f64>], flat: bool) -> Vec<Group> {
-    let ranks: Vec<usize> = (0..f.robots.len())
-        .map(|r| if flat { 1 } else { rank(f, r) })
-        .collect();
-    let mut order: Vec<usize> = (0..f.robots.len()).collect();
-    order.sort_by_key(|&r| ranks[r]);
-    let mut groups: Vec<Group> = Vec::new();
-    for r in order {
-        match groups.last_mut() {
-            Some(g) if g.robots.len() < LANES && ranks[g.robots[0]] == ranks[r] => {
-                g.robots.push(r);
-            }
-            _ => groups.push(Group {
-                robots: vec![r],
-                params: Vec::new(),
-            }),
-        }
-    }
-    for g in &mut groups {
-        let row = |lane: usize| &params[g.robots[lane.min(g.robots.len() - 1)]];
-        let n = params.first().map_or(0, Vec::len);
-        g.params = (0..n)
-            .map(|k| Lanes::new(std::array::from_fn(|lane| row(lane)[k])))
-            .collect();
-    }
-    groups
-}
-
 impl<'a> Loop<'a> {
     /// The closed loop of `formation` on `model`; `lanes`: evaluate the robots of each
     /// rank in groups of four SIMD lanes instead of one by one.
@@ -349,12 +276,7 @@ impl<'a> Loop<'a> {
         let groups = if lanes {
             lane_groups(formation, params, layout.export_states.is_some())
         } else {
-            (0..formation.robots.len())
-                .map(|r| Group {
-                    robots: vec![r],
-                    params: Vec::new(),
-                })
-                .collect()
+            (0..formation.robots.len()).map(Group::alone).collect()
         };
         Loop {
             model,
@@ -382,6 +304,7 @@ impl<'a> Loop<'a> {
         Scratch {
             n_ctrl_out: nc,
             shared: vec![0.0; l.n_shared],
+            shared_t: None,
             own: vec![vec![0.0; l.n_own]; n],
             out: vec![vec![0.0; l.n_states() + l.n_exports]; n],
             full: vec![vec![0.0; nc + np]; n],
@@ -403,15 +326,27 @@ impl<'a> Loop<'a> {
         }
     }
 
-    fn model_error(&self, t: f64, r: usize, e: SizeError) -> Stop {
+    pub(super) fn model_error(&self, t: f64, r: usize, e: SizeError) -> Stop {
         self.stop(t, r, e.block, StopKind::Model(format!("{e:?}")))
     }
 
-    /// The shared values at `t`.
-    fn shared(&self, t: f64, s: &mut Scratch) -> Result<(), Stop> {
+    /// The shared values at `t` into `s` (also in lanes when the loop has lane groups),
+    /// unless `s` holds them already: the two middle stages of an RK4 step share their time.
+    pub(super) fn shared(&self, t: f64, s: &mut Scratch) -> Result<(), Stop> {
+        if s.shared_t == Some(t) {
+            return Ok(());
+        }
+        s.shared_t = None;
         self.model
             .shared(&self.params[0], t, &mut s.shared)
-            .map_err(|e| self.model_error(t, 0, e))
+            .map_err(|e| self.model_error(t, 0, e))?;
+        if self.groups.iter().any(|g| !g.params.is_empty()) {
+            for (o, &v) in s.lanes[0].iter_mut().zip(&s.shared) {
+                *o = Lanes::splat(v);
+            }
+        }
+        s.shared_t = Some(t);
+        Ok(())
     }
 
     /// Robot `r`'s own inputs at `t` in `regime` with the formation in state `x`: leaders'
@@ -440,12 +375,26 @@ impl<'a> Loop<'a> {
             *o = exports[slot.map_or(e, |k| k[e])];
         }
         let at = 1 + l.leader_map.len();
+        self.fault_inputs(t, r, regime, &mut own[at..])
+    }
+
+    /// Robot `r`'s fault inputs at `t` in `regime` into `own` (its own inputs from the
+    /// regime on): the spec's regime, or the regime that says "given" and the channels of
+    /// the fault source.
+    #[inline]
+    pub(super) fn fault_inputs(
+        &self,
+        t: f64,
+        r: usize,
+        regime: usize,
+        own: &mut [f64],
+    ) -> Result<(), Stop> {
         match self.faults.spec_regime(r, regime) {
-            Some(k) => own[at] = k as f64,
+            Some(k) => own[0] = k as f64,
             None => {
-                own[at] = l.given_regime as f64;
+                own[0] = self.layout.given_regime as f64;
                 self.faults
-                    .channels(r, t, regime, &self.params[r], &mut own[at + 1..])
+                    .channels(r, t, regime, &self.params[r], &mut own[1..])
                     .map_err(|e| self.model_error(t, r, e))?;
             }
         }
@@ -477,10 +426,7 @@ impl<'a> Loop<'a> {
             return finish(self, r, s);
         }
         let [shared, own, state, out] = &mut s.lanes;
-        let lane: [usize; LANES] = std::array::from_fn(|i| g.robots[i.min(g.robots.len() - 1)]);
-        for (o, &v) in shared.iter_mut().zip(&s.shared) {
-            *o = Lanes::splat(v);
-        }
+        let lane = g.lane;
         gather(own, lane.map(|r| s.own[r].as_slice()));
         gather(state, lane.map(|r| &x[r * n..(r + 1) * n]));
         let len = match kernel {
@@ -566,19 +512,25 @@ impl<'a> Loop<'a> {
     /// Robot `r`'s full kernel outputs (in `s.full`) into its controller and plant outputs,
     /// and its rates and exports.
     fn split_full(&self, r: usize, s: &mut Scratch) -> Result<(), Stop> {
+        let (rates, exports) = s.out[r].split_at_mut(self.layout.n_states());
+        let full = &s.full[r];
+        self.rates_of_full(s.n_ctrl_out, full, rates);
+        exports.copy_from_slice(&full[s.n_ctrl_out..][self.layout.plant_exports.clone()]);
+        Ok(())
+    }
+
+    /// The state rates among a robot's full kernel outputs `full` (`nc` controller
+    /// outputs, then the plant's): the plant's rates, then the controller's.
+    pub(super) fn rates_of_full<S: Copy>(&self, nc: usize, full: &[S], rates: &mut [S]) {
         let l = self.layout;
-        let out = &mut s.out[r];
-        let (rates, exports) = out.split_at_mut(l.n_states());
-        let (ctrl, plant) = s.full[r].split_at(s.n_ctrl_out);
+        let (ctrl, plant) = full.split_at(nc);
         rates[..l.n_plant].copy_from_slice(&plant[..l.n_plant]);
         rates[l.n_plant..].copy_from_slice(&ctrl[l.ctrl_rates.clone()]);
-        exports.copy_from_slice(&plant[l.plant_exports.clone()]);
-        Ok(())
     }
 
     /// Robot `r`'s stop conditions: its state `x` and every output finite, every domain
     /// kept.
-    fn check(&self, t: f64, r: usize, x: &[f64], s: &Scratch) -> Result<(), Stop> {
+    pub(super) fn check(&self, t: f64, r: usize, x: &[f64], s: &Scratch) -> Result<(), Stop> {
         let l = self.layout;
         if all_finite(x) && all_finite(&s.full[r]) {
             return self.check_domains(t, r, s, false);
@@ -601,7 +553,13 @@ impl<'a> Loop<'a> {
 
     /// Robot `r`'s domains: every one kept (of those with finite values, when
     /// `finite_only`).
-    fn check_domains(&self, t: f64, r: usize, s: &Scratch, finite_only: bool) -> Result<(), Stop> {
+    pub(super) fn check_domains(
+        &self,
+        t: f64,
+        r: usize,
+        s: &Scratch,
+        finite_only: bool,
+    ) -> Result<(), Stop> {
         for c in &self.layout.domains {
             let (v, lo, hi) = c.values(s, r);
             let judged = !finite_only || v.is_finite();
@@ -679,8 +637,6 @@ impl<'a> Loop<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::program::{Interp, Program};
-    use crate::spec::Spec;
 
     /// The closed loop's rates through `lp` at its initial state (at `t` = 0.5 s), as bits.
     fn rates(lp: &Loop<'_>) -> Vec<u64> {
@@ -699,44 +655,18 @@ mod tests {
     /// group of lanes.
     #[test]
     fn exports_read_from_the_leaders_states_are_their_kernel_outputs() {
-        let spec = Spec::default_spec().unwrap();
-        let prog = Program::new(&spec).unwrap();
-        let model = Interp::new(prog.clone());
-        let layout = Layout::new(&spec, &prog);
-        assert!(layout.export_states.is_some());
+        let p = crate::sim::Paper::new();
+        assert!(p.layout.export_states.is_some());
         let ranked = Layout {
             export_states: None,
-            ..layout.clone()
+            ..p.layout.clone()
         };
-        let formation = Formation::from_spec(&spec);
-        let params = spec.param_table(None, &[]).unwrap().values;
-        let faults = SpecFaults {
-            faults: &spec.faults,
-            model: &model,
-        };
-        let lp = |layout, lanes| Loop::new(&model, layout, &formation, &params, &faults, lanes);
-        let (flat, by_rank) = (lp(&layout, true), lp(&ranked, true));
+        let faults = p.faults();
+        let lp =
+            |layout, lanes| Loop::new(&p.model, layout, &p.formation, &p.params, &faults, lanes);
+        let (flat, by_rank) = (lp(&p.layout, true), lp(&ranked, true));
         assert_eq!((flat.groups.len(), by_rank.groups.len()), (1, 2));
         assert_eq!(rates(&flat), rates(&by_rank));
-        assert_eq!(rates(&lp(&layout, false)), rates(&lp(&ranked, false)));
-    }
-
-    /// Lanes scatter into the rows of their robots, in a full group and in a partial one.
-    #[test]
-    fn lanes_scatter_into_their_robots_rows() {
-        let src: Vec<Lanes> = (0..3)
-            .map(|k| Lanes::new(std::array::from_fn(|i| (10 * k + i) as f64)))
-            .collect();
-        for robots in [vec![0, 2, 3, 5], vec![1, 4], vec![5, 3, 2, 0]] {
-            let mut dst = vec![vec![-1.0; 3]; 6];
-            scatter(&src, &robots, &mut dst);
-            for (r, row) in dst.iter().enumerate() {
-                let want: Vec<f64> = match robots.iter().position(|&x| x == r) {
-                    Some(i) => (0..3).map(|k| (10 * k + i) as f64).collect(),
-                    None => vec![-1.0; 3],
-                };
-                assert_eq!(row, &want, "robots {robots:?}, row {r}");
-            }
-        }
+        assert_eq!(rates(&lp(&p.layout, false)), rates(&lp(&ranked, false)));
     }
 }

@@ -4,6 +4,7 @@
 use super::closed_loop::{Loop, Scratch, Stop, StopKind};
 use super::observe::Observer;
 use super::{Integrator, Run, Settings, SimError};
+use crate::rt::{Lanes, Scalar};
 
 /// A tiny fraction of a step, to compare times on a grid.
 const EPS: f64 = 1e-9;
@@ -17,9 +18,7 @@ struct State<'a, 'b> {
 
 impl State<'_, '_> {
     fn set_regimes(&mut self, t_mid: f64) {
-        for (r, g) in self.regimes.iter_mut().enumerate() {
-            *g = self.lp.faults.regime(r, t_mid);
-        }
+        self.lp.faults.regimes(t_mid, &mut self.regimes);
     }
 
     fn f(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), Stop> {
@@ -31,6 +30,19 @@ impl State<'_, '_> {
     fn stage(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), Stop> {
         self.evals += 1;
         self.lp.stage(t, &self.regimes, x, dx, &mut self.s)
+    }
+
+    /// [`State::f`] with the formation's state also in lanes (`xl`), the rates `dx` in
+    /// lanes.
+    fn lane_f(&mut self, t: f64, x: &[f64], xl: &[Lanes], dx: &mut [Lanes]) -> Result<(), Stop> {
+        self.evals += 1;
+        self.lp.lane_rhs(t, &self.regimes, x, xl, dx, &mut self.s)
+    }
+
+    /// [`State::stage`] on the formation's state in lanes.
+    fn lane_stage(&mut self, t: f64, x: &[Lanes], dx: &mut [Lanes]) -> Result<(), Stop> {
+        self.evals += 1;
+        self.lp.lane_stage(t, &self.regimes, x, dx, &mut self.s)
     }
 }
 
@@ -196,11 +208,18 @@ impl Driver<'_, '_, '_, '_> {
         Ok(())
     }
 
-    /// Evaluates `k = f(t, x)` and observes there, with a trace row when `t` is the next
-    /// output instant or `last` (the horizon).
-    fn eval_observe(&mut self, t: f64, x: &[f64], k: &mut [f64], last: bool) -> Result<(), Stop> {
+    /// Evaluates the full kernels at `t` through `f` (`k = f(t, x)` into the caller's
+    /// buffer, checked) and observes `x` there, with a trace row when `t` is the next output
+    /// instant or `last` (the horizon).
+    fn eval_observe(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        last: bool,
+        f: impl FnOnce(&mut State<'_, '_>) -> Result<(), Stop>,
+    ) -> Result<(), Stop> {
         self.run.t = t;
-        self.st.f(t, x, k)?;
+        f(&mut self.st)?;
         let row = last || t >= self.next_out() - self.tol;
         if row {
             self.next_row = self.rows.after(t);
@@ -221,37 +240,90 @@ impl Driver<'_, '_, '_, '_> {
 }
 
 impl Driver<'_, '_, '_, '_> {
-    /// Classical RK4 on the `dt` grid, cut at the output instants and the breaks.
+    /// Classical RK4 on the `dt` grid, cut at the output instants and the breaks. Each step
+    /// starts with the full kernels (checked and observed); its three other stages run the
+    /// rates-only kernels, on the formation's state in lanes where the loop allows it
+    /// ([`Loop::lane_state_len`]).
     fn rk4(&mut self, x: &mut [f64], dt: Grid) -> Result<(), Stop> {
         let n = x.len();
-        let [mut k1, mut k2, mut k3, mut k4, mut tmp] = std::array::from_fn(|_| vec![0.0; n]);
+        let mut k: [Vec<f64>; 5] = std::array::from_fn(|_| vec![0.0; n]);
+        let lp = self.st.lp;
+        let mut lanes = lp
+            .lane_state_len()
+            .map(|m| -> [Vec<Lanes>; 6] { std::array::from_fn(|_| vec![Lanes::ZERO; m]) });
+        if let Some([xl, ..]) = &mut lanes {
+            lp.to_lanes(x, xl);
+        }
         let mut t = 0.0;
         while t < self.settings.t_end - self.tol {
             self.check_interrupt(t)?;
             let t1 = self.next_time(t, dt);
-            let h = t1 - t;
-            let t_mid = t + 0.5 * h;
-            self.st.set_regimes(t_mid);
-            self.eval_observe(t, x, &mut k1, false)?;
-            axpy(&mut tmp, x, 0.5 * h, &k1);
-            self.st.stage(t_mid, &tmp, &mut k2)?;
-            axpy(&mut tmp, x, 0.5 * h, &k2);
-            self.st.stage(t_mid, &tmp, &mut k3)?;
-            axpy(&mut tmp, x, h, &k3);
-            self.st.stage(t1, &tmp, &mut k4)?;
-            for i in 0..n {
-                x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            self.st.set_regimes(t + 0.5 * (t1 - t));
+            self.rk4_eval(t, x, &mut k[0], &mut lanes, false)?;
+            let st = &mut self.st;
+            match &mut lanes {
+                None => rk4_step(x, &mut k, t, t1, &mut |t, x, dx| st.stage(t, x, dx))?,
+                Some([xl, kl @ ..]) => {
+                    rk4_step(xl, kl, t, t1, &mut |t, x, dx| st.lane_stage(t, x, dx))?;
+                    lp.from_lanes(xl, x);
+                }
             }
             self.run.steps += 1;
             t = t1;
             self.pass_break(t);
         }
-        self.eval_observe(t, x, &mut k1, true)
+        self.rk4_eval(t, x, &mut k[0], &mut lanes, true)
+    }
+
+    /// The full kernels at the start of an RK4 step, observed: `k1` from the robots one by
+    /// one, or the first of `lanes` (the state in lanes, then `k1` in lanes) when present.
+    fn rk4_eval(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        k1: &mut [f64],
+        lanes: &mut Option<[Vec<Lanes>; 6]>,
+        last: bool,
+    ) -> Result<(), Stop> {
+        match lanes {
+            None => self.eval_observe(t, x, last, |st| st.f(t, x, k1)),
+            Some([xl, kl, ..]) => self.eval_observe(t, x, last, |st| st.lane_f(t, x, xl, kl)),
+        }
     }
 }
 
+/// A rates-only stage `dx = f(t, x)` of the closed loop, in `f64` or in lanes.
+type StageFn<'a, S> = dyn FnMut(f64, &[S], &mut [S]) -> Result<(), Stop> + 'a;
+
+/// One classical RK4 step of `x` from `t` to `t1`, given `k1 = f(t, x)` in `k[0]`; `k[1..4]`
+/// get the other stages and `k[4]` is scratch. Lane by lane, the same operations in the
+/// same order on `f64` and on lanes.
+fn rk4_step<S: Scalar>(
+    x: &mut [S],
+    k: &mut [Vec<S>; 5],
+    t: f64,
+    t1: f64,
+    stage: &mut StageFn<'_, S>,
+) -> Result<(), Stop> {
+    let h = t1 - t;
+    let t_mid = t + 0.5 * h;
+    let [k1, k2, k3, k4, tmp] = k;
+    axpy(tmp, x, 0.5 * h, k1);
+    stage(t_mid, tmp, k2)?;
+    axpy(tmp, x, 0.5 * h, k2);
+    stage(t_mid, tmp, k3)?;
+    axpy(tmp, x, h, k3);
+    stage(t1, tmp, k4)?;
+    let (sixth, two) = (S::from(h / 6.0), S::from(2.0));
+    for i in 0..x.len() {
+        x[i] = x[i] + sixth * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
+    }
+    Ok(())
+}
+
 /// `out = x + h * k`.
-fn axpy(out: &mut [f64], x: &[f64], h: f64, k: &[f64]) {
+fn axpy<S: Scalar>(out: &mut [S], x: &[S], h: f64, k: &[S]) {
+    let h = S::from(h);
     for ((o, &a), &b) in out.iter_mut().zip(x).zip(k) {
         *o = a + h * b;
     }
@@ -361,7 +433,7 @@ impl Driver<'_, '_, '_, '_> {
             while t < piece_end - self.tol {
                 self.check_interrupt(t)?;
                 if fresh {
-                    self.eval_observe(t, x, &mut b.k[0], false)?;
+                    self.eval_observe(t, x, false, |st| st.f(t, x, &mut b.k[0]))?;
                 }
                 let target = piece_end.min(self.next_out());
                 let clipped = target - t < h.min(h_max);
@@ -386,6 +458,6 @@ impl Driver<'_, '_, '_, '_> {
             t = piece_end;
             self.pass_break(t);
         }
-        self.eval_observe(t, x, &mut b.k[0], true)
+        self.eval_observe(t, x, true, |st| st.f(t, x, &mut b.k[0]))
     }
 }

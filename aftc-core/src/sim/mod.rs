@@ -20,8 +20,43 @@
 mod closed_loop;
 mod faults;
 mod integrate;
+mod lanes;
 mod layout;
 mod observe;
+
+/// The paper's formation for unit tests of the simulator: its spec, its program on the
+/// interpreter, its layout, formation and parameters.
+#[cfg(test)]
+struct Paper {
+    spec: Spec,
+    model: crate::program::Interp,
+    layout: Layout,
+    formation: Formation,
+    params: Vec<Vec<f64>>,
+}
+
+#[cfg(test)]
+impl Paper {
+    fn new() -> Paper {
+        let spec = Spec::default_spec().unwrap();
+        let prog = Program::new(&spec).unwrap();
+        Paper {
+            model: crate::program::Interp::new(prog.clone()),
+            layout: Layout::new(&spec, &prog),
+            formation: Formation::from_spec(&spec),
+            params: spec.param_table(None, &[]).unwrap().values,
+            spec,
+        }
+    }
+
+    /// The spec's own fault schedule on the interpreter.
+    fn faults(&self) -> SpecFaults<'_> {
+        SpecFaults {
+            faults: &self.spec.faults,
+            model: &self.model,
+        }
+    }
+}
 
 pub use closed_loop::{FaultSource, Formation, Loop, Scratch, SpecFaults, Stop, StopKind};
 pub use faults::next_switch;

@@ -188,18 +188,20 @@ impl Envelope {
 pub struct Observer<'a> {
     layout: &'a Layout,
     robots: &'a [u32],
-    sources: Vec<Source>,
+    sources: Vec<RobotSource>,
     /// Where the envelope's values come from (per robot, in column order).
-    fast: Vec<Source>,
+    fast: Vec<RobotSource>,
     /// Extremes of the envelope's values since the last row (lows, then highs).
     bin: Vec<f64>,
     transient: f64,
     /// Whether the summary records ranges.
     ranges: bool,
-    /// The ranges of the actuator signals and of the controller states, robot by robot
-    /// (written into the summary by [`Observer::into_parts`]).
-    outputs: Ranges,
-    states: Ranges,
+    /// The ranges of the actuator signals and of the controller states, robot by robot:
+    /// each robot's signals, then its states (written into the summary by
+    /// [`Observer::into_parts`]).
+    ranged: Ranges,
+    /// The values `ranged` is widened by, at the current step.
+    values: Vec<f64>,
     /// The trace so far.
     trace: Trace,
     /// The envelope so far, one bin per row of the trace.
@@ -219,7 +221,7 @@ fn range(name: &str, robot: u32) -> Range {
 }
 
 /// Running ranges of some values, one array per quantity so that widening them by a slice
-/// of values is one vectorised loop: smallest, largest, and largest |·| with its time.
+/// of values is one loop: smallest, largest, and largest |·| with its time.
 #[derive(Clone, Debug, Default)]
 struct Ranges {
     lo: Vec<f64>,
@@ -239,20 +241,16 @@ impl Ranges {
         }
     }
 
-    /// Widens ranges `at..at + v.len()` by the values `v` at `t` (a NaN widens nothing).
-    fn widen(&mut self, at: usize, v: &[f64], t: f64) {
-        let n = v.len();
-        let lo = &mut self.lo[at..at + n];
-        let hi = &mut self.hi[at..at + n];
-        let top = &mut self.top[at..at + n];
-        let top_t = &mut self.top_t[at..at + n];
-        for i in 0..n {
-            let x = v[i];
-            lo[i] = if x < lo[i] { x } else { lo[i] };
-            hi[i] = if x > hi[i] { x } else { hi[i] };
-            let up = x.abs() > top[i];
-            top[i] = if up { x.abs() } else { top[i] };
-            top_t[i] = if up { t } else { top_t[i] };
+    /// Widens the ranges by the values `v` (one each) at `t`; a NaN widens nothing.
+    fn widen(&mut self, v: &[f64], t: f64) {
+        let ranges = self.lo.iter_mut().zip(&mut self.hi);
+        let ranges = ranges.zip(&mut self.top).zip(&mut self.top_t);
+        for ((((lo, hi), top), top_t), &x) in ranges.zip(v) {
+            *lo = if x < *lo { x } else { *lo };
+            *hi = if x > *hi { x } else { *hi };
+            let up = x.abs() > *top;
+            *top = if up { x.abs() } else { *top };
+            *top_t = if up { t } else { *top_t };
         }
     }
 
@@ -323,8 +321,8 @@ impl<'a> Observer<'a> {
             bin: Vec::new(),
             transient,
             ranges,
-            outputs: Ranges::new(summary.outputs.len()),
-            states: Ranges::new(summary.states.len()),
+            ranged: Ranges::new(summary.outputs.len() + summary.states.len()),
+            values: vec![0.0; summary.outputs.len() + summary.states.len()],
             trace: Trace {
                 columns,
                 data: Vec::new(),
@@ -340,7 +338,8 @@ impl<'a> Observer<'a> {
     /// The first name that is not a per-robot value.
     pub fn with_envelope(mut self, names: &[String]) -> Result<Self, String> {
         let (fast, columns) = per_robot_sources(self.layout, self.robots, names)?;
-        self.bin = empty_bin(fast.len());
+        self.bin = vec![0.0; 2 * fast.len()];
+        reset_bin(&mut self.bin);
         self.fast = fast;
         self.envelope.columns = columns;
         Ok(self)
@@ -358,22 +357,24 @@ impl<'a> Observer<'a> {
                 let m = &mut self.summary.margins[r * per_robot_margins + k];
                 margin(m, c, s, r, t, t >= self.transient);
             }
-            if self.ranges {
-                let (no, nc) = (l.n_outputs, l.n_ctrl);
-                self.outputs.widen(r * no, &s.ctrl(r)[..no], t);
-                self.states
-                    .widen(r * nc, &x[r * n + l.n_plant..(r + 1) * n], t);
+        }
+        if self.ranges {
+            let no = l.n_outputs;
+            for (r, v) in self.values.chunks_exact_mut(no + l.n_ctrl).enumerate() {
+                v[..no].copy_from_slice(&s.ctrl(r)[..no]);
+                v[no..].copy_from_slice(&x[r * n + l.n_plant..(r + 1) * n]);
             }
+            self.ranged.widen(&self.values, t);
         }
         self.widen_bin(x, s);
         if row {
             self.trace.data.push(t);
-            let values = per_robot_values(&self.sources, self.robots.len(), n, x, s);
+            let values = per_robot_values(&self.sources, n, x, s);
             self.trace.data.extend(values);
             let m = self.fast.len();
             self.envelope.lo.extend_from_slice(&self.bin[..m]);
             self.envelope.hi.extend_from_slice(&self.bin[m..]);
-            self.bin = empty_bin(m);
+            reset_bin(&mut self.bin);
         }
     }
 
@@ -386,11 +387,13 @@ impl<'a> Observer<'a> {
     /// What was recorded: the trace, the envelope and the summary.
     #[must_use]
     pub fn into_parts(mut self) -> (Trace, Envelope, Summary) {
-        for (k, r) in self.summary.outputs.iter_mut().enumerate() {
-            self.outputs.write(k, r);
+        let (no, nc) = (self.layout.n_outputs, self.layout.n_ctrl);
+        let per = no + nc;
+        for (i, r) in self.summary.outputs.iter_mut().enumerate() {
+            self.ranged.write(i / no * per + i % no, r);
         }
-        for (k, r) in self.summary.states.iter_mut().enumerate() {
-            self.states.write(k, r);
+        for (i, r) in self.summary.states.iter_mut().enumerate() {
+            self.ranged.write(i / nc * per + no + i % nc, r);
         }
         (self.trace, self.envelope, self.summary)
     }
@@ -398,7 +401,7 @@ impl<'a> Observer<'a> {
     fn widen_bin(&mut self, x: &[f64], s: &Scratch) {
         let n = self.layout.n_states();
         let m = self.fast.len();
-        let values = per_robot_values(&self.fast, self.robots.len(), n, x, s);
+        let values = per_robot_values(&self.fast, n, x, s);
         for (k, v) in values.enumerate() {
             self.bin[k] = self.bin[k].min(v);
             self.bin[m + k] = self.bin[m + k].max(v);
@@ -433,52 +436,51 @@ impl<'a> Observer<'a> {
     }
 }
 
-/// Where each of `names` is found for every robot, and the columns `{name}_{robot}`.
+/// A per-robot value: the robot's index and where its value is.
+type RobotSource = (usize, Source);
+
+/// Where each of `names` is found for every robot, and the columns
+/// `{name}_{robot}`.
 fn per_robot_sources(
     layout: &Layout,
     robots: &[u32],
     names: &[String],
-) -> Result<(Vec<Source>, Vec<String>), String> {
+) -> Result<(Vec<RobotSource>, Vec<String>), String> {
     let mut sources = Vec::new();
     let mut columns = Vec::new();
-    for &r in robots {
+    for (i, &r) in robots.iter().enumerate() {
         for name in names {
-            sources.push(
-                layout
-                    .source(name)
-                    .ok_or_else(|| format!("`{name}` is not a per-robot value"))?,
-            );
+            let src = layout
+                .source(name)
+                .ok_or_else(|| format!("`{name}` is not a per-robot value"))?;
+            sources.push((i, src));
             columns.push(format!("{name}_{r}"));
         }
     }
     Ok((sources, columns))
 }
 
-/// The values of `sources` (laid out per robot, `robots` of them) in the state `x` with
-/// `n` states per robot and the evaluation `s`.
+/// The values of `sources` (robot index, source) in the state `x` with `n` states per
+/// robot and the evaluation `s`.
 fn per_robot_values<'a>(
-    sources: &'a [Source],
-    robots: usize,
+    sources: &'a [RobotSource],
     n: usize,
     x: &'a [f64],
     s: &'a Scratch,
 ) -> impl Iterator<Item = f64> + 'a {
-    let per = (sources.len() / robots.max(1)).max(1);
-    sources.iter().enumerate().map(move |(i, src)| {
-        let r = i / per;
-        match *src {
-            Source::State(k) => x[r * n + k],
-            Source::Controller(k) => s.output(r, Block::Controller, k),
-            Source::Plant(k) => s.output(r, Block::Plant, k),
-        }
+    sources.iter().map(move |&(r, src)| match src {
+        Source::State(k) => x[r * n + k],
+        Source::Controller(k) => s.output(r, Block::Controller, k),
+        Source::Plant(k) => s.output(r, Block::Plant, k),
     })
 }
 
-/// A bin that every value widens: `m` lows at +∞, then `m` highs at −∞.
-fn empty_bin(m: usize) -> Vec<f64> {
-    let mut bin = vec![f64::INFINITY; 2 * m];
-    bin[m..].fill(f64::NEG_INFINITY);
-    bin
+/// Empties a bin of `m` lows and `m` highs: the lows at +∞, the highs at −∞, so that every
+/// value widens it.
+fn reset_bin(bin: &mut [f64]) {
+    let (lo, hi) = bin.split_at_mut(bin.len() / 2);
+    lo.fill(f64::INFINITY);
+    hi.fill(f64::NEG_INFINITY);
 }
 
 fn margin(m: &mut Margin, c: &Check, s: &Scratch, r: usize, t: f64, after: bool) {

@@ -485,11 +485,7 @@ pub fn raster(fig: &Figure) -> Result<Raster, PlotError> {
     check_drawable(fig, path)?;
     let (svg, frame) = svg_text(fig, path)?;
     let pixmap = rasterize(&svg, fig.pixel_size(), path)?;
-    let rgb = pixmap
-        .pixels()
-        .iter()
-        .flat_map(|p| [p.red(), p.green(), p.blue()])
-        .collect();
+    let rgb = rgb(&pixmap);
     Ok(Raster {
         width: pixmap.width(),
         height: pixmap.height(),
@@ -581,12 +577,31 @@ fn rasterize(
     Ok(pixmap)
 }
 
-/// Writes the PNG of an SVG drawn by [`render_svg`].
+/// The RGB bytes of a pixmap drawn on white (opaque: its premultiplied colours are the
+/// colours).
+fn rgb(pixmap: &resvg::tiny_skia::Pixmap) -> Vec<u8> {
+    pixmap
+        .pixels()
+        .iter()
+        .flat_map(|p| [p.red(), p.green(), p.blue()])
+        .collect()
+}
+
+/// Writes the PNG of an SVG drawn by [`render_svg`]: 8-bit RGB (the figure is opaque, drawn
+/// on white), compressed with `png`'s fast deflate.
 fn render_png(fig: &Figure, svg: &str, path: &Path) -> Result<(), PlotError> {
-    let png = rasterize(svg, fig.pixel_size(), path)?
-        .encode_png()
-        .map_err(|e| draw_error(path, e))?;
-    std::fs::write(path, png).map_err(|source| PlotError::Io {
+    let pixmap = rasterize(svg, fig.pixel_size(), path)?;
+    let rgb = rgb(&pixmap);
+    let mut bytes = Vec::with_capacity(rgb.len() / 4);
+    let mut encoder = png::Encoder::new(&mut bytes, pixmap.width(), pixmap.height());
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    let written = encoder
+        .write_header()
+        .and_then(|mut w| w.write_image_data(&rgb));
+    written.map_err(|e| draw_error(path, e))?;
+    std::fs::write(path, bytes).map_err(|source| PlotError::Io {
         path: path.into(),
         source,
     })

@@ -33,15 +33,28 @@ fn two_panel_figure() -> Figure {
         .with_panel(lower)
 }
 
+/// The SVG names the figure; the PNG decodes to the pixels of [`raster`] (8-bit RGB).
 #[test]
 fn renders_svg_and_png() {
     let stem = temp_stem("two_panel");
-    let files = render(&two_panel_figure(), &stem).expect("render");
+    let fig = two_panel_figure();
+    let files = render(&fig, &stem).expect("render");
     let svg = std::fs::read_to_string(&files[0]).expect("svg");
     assert!(svg.contains("Two-panel test figure"));
     assert!(svg.len() < 1_000_000);
     let png = std::fs::read(&files[1]).expect("png");
-    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let mut reader = png::Decoder::new(png.as_slice())
+        .read_info()
+        .expect("png header");
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let frame = reader.next_frame(&mut pixels).expect("png data");
+    assert_eq!(frame.color_type, png::ColorType::Rgb);
+    let drawn = raster(&fig).expect("raster");
+    assert_eq!((frame.width, frame.height), (drawn.width, drawn.height));
+    assert!(
+        pixels[..frame.buffer_size()] == drawn.rgb,
+        "PNG pixels differ"
+    );
     std::fs::remove_dir_all(stem.parent().expect("dir")).expect("cleanup");
 }
 

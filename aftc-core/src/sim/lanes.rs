@@ -1,0 +1,377 @@
+//! Robots in SIMD lanes: the groups of four robots evaluated together, moving values in and
+//! out of lanes, and integrator stages that keep the formation's state in lanes from one
+//! stage to the next ([`Loop::lane_stage`]).
+
+use super::closed_loop::{Formation, Loop, Scratch, Stop};
+use crate::rt::{Kernel, LANES, Lanes};
+
+/// Robots evaluated together: one, or up to [`LANES`] in lanes (of one rank, unless every
+/// export is a plant state).
+#[derive(Clone, Debug)]
+pub(super) struct Group {
+    /// The robots (indices), in formation order.
+    pub(super) robots: Vec<usize>,
+    /// Their parameters, lane `k` = robot `robots[k]` (empty for a scalar group); unused
+    /// lanes repeat the first robot.
+    pub(super) params: Vec<Lanes>,
+    /// The robot of each lane: the group's robots, then its first robot again in the
+    /// unused lanes.
+    pub(super) lane: [usize; LANES],
+    /// Where the leader of lane `i`'s robot is in the formation's state in lanes: its group
+    /// and lane (`None`: the reference, or a scalar group).
+    leaders: [Option<(usize, usize)>; LANES],
+}
+
+impl Group {
+    /// Robot `r` alone (scalar evaluation).
+    pub(super) fn alone(r: usize) -> Group {
+        Group {
+            robots: vec![r],
+            params: Vec::new(),
+            lane: [r; LANES],
+            leaders: [None; LANES],
+        }
+    }
+}
+
+/// Robot `r`'s rank: 1 for a follower of the reference, one more than its leader's else.
+fn rank(f: &Formation, r: usize) -> usize {
+    f.leader[r].map_or(1, |j| rank(f, j) + 1)
+}
+
+/// Robots of one rank in groups of up to [`LANES`], ranks in order; one rank for all
+/// when `flat` (the exports are states: no robot waits for its leader's kernel).
+pub(super) fn lane_groups(f: &Formation, params: &[Vec<f64>], flat: bool) -> Vec<Group> {
+    let ranks: Vec<usize> = (0..f.robots.len())
+        .map(|r| if flat { 1 } else { rank(f, r) })
+        .collect();
+    let mut order: Vec<usize> = (0..f.robots.len()).collect();
+    order.sort_by_key(|&r| ranks[r]);
+    let mut groups: Vec<Group> = Vec::new();
+    for r in order {
+        match groups.last_mut() {
+            Some(g) if g.robots.len() < LANES && ranks[g.robots[0]] == ranks[r] => {
+                g.robots.push(r);
+            }
+            _ => groups.push(Group::alone(r)),
+        }
+    }
+    let mut at = vec![(0, 0); f.robots.len()];
+    for (h, g) in groups.iter().enumerate() {
+        for (i, &r) in g.robots.iter().enumerate() {
+            at[r] = (h, i);
+        }
+    }
+    for g in &mut groups {
+        g.lane = std::array::from_fn(|i| g.robots[i.min(g.robots.len() - 1)]);
+        let np = params.first().map_or(0, Vec::len);
+        g.params = (0..np)
+            .map(|k| Lanes::new(g.lane.map(|r| params[r][k])))
+            .collect();
+        g.leaders = g.lane.map(|r| f.leader[r].map(|j| at[j]));
+    }
+    groups
+}
+
+/// Whether every lane of every value of `v` is finite: `v·0` is 0 exactly then (as the
+/// scalar check of the outputs, four lanes at once).
+fn lanes_finite(v: &[Lanes]) -> bool {
+    let sum = v.iter().fold(Lanes::ZERO, |a, &x| a + x * Lanes::ZERO);
+    sum.as_array_ref().iter().all(|&a| a == 0.0)
+}
+
+/// `dst[k]` = the `k`-th values of the four `rows`, lane `i` from `rows[i]`.
+pub(super) fn gather(dst: &mut [Lanes], rows: [&[f64]; LANES]) {
+    let [a, b, c, d] = rows;
+    for ((((o, &a), &b), &c), &d) in dst.iter_mut().zip(a).zip(b).zip(c).zip(d) {
+        *o = Lanes::new([a, b, c, d]);
+    }
+}
+
+/// Lane `i` of `src` into the first values of `dst[robots[i]]`.
+pub(super) fn scatter(src: &[Lanes], robots: &[usize], dst: &mut [Vec<f64>]) {
+    scatter_rows(src, robots, dst, 1, |row| &mut row[0]);
+}
+
+/// Lane `i` of `src` into the first values of row `robots[i]` of `dst`, whose rows are
+/// `len` values of type `T` and `row` sees as `f64` values: four disjoint rows at once
+/// for a full group in increasing order, lane by lane else.
+#[inline]
+fn scatter_rows<T>(
+    src: &[Lanes],
+    robots: &[usize],
+    dst: &mut [T],
+    len: usize,
+    row: fn(&mut [T]) -> &mut [f64],
+) {
+    let full = <[usize; LANES]>::try_from(robots).ok();
+    if let Some(rows) = full.and_then(|idx| split_rows(dst, idx, len)) {
+        let [a, b, c, d] = rows.map(|r| &mut row(r)[..src.len()]);
+        for (k, v) in src.iter().enumerate() {
+            let v = v.as_array_ref();
+            (a[k], b[k], c[k], d[k]) = (v[0], v[1], v[2], v[3]);
+        }
+        return;
+    }
+    for (i, &r) in robots.iter().enumerate() {
+        for (d, v) in row(&mut dst[r * len..(r + 1) * len]).iter_mut().zip(src) {
+            *d = v.as_array_ref()[i];
+        }
+    }
+}
+
+/// The rows `idx[i]` of `dst` (rows of `len` values), if the indices strictly increase.
+fn split_rows<T>(dst: &mut [T], idx: [usize; LANES], len: usize) -> Option<[&mut [T]; LANES]> {
+    let (mut rest, mut next) = (dst, 0);
+    let mut rows = [None, None, None, None];
+    for (row, &i) in rows.iter_mut().zip(&idx) {
+        let (_, tail) = rest.split_at_mut_checked((i * len).checked_sub(next)?)?;
+        let (head, tail) = tail.split_at_mut_checked(len)?;
+        *row = Some(head);
+        (rest, next) = (tail, (i + 1) * len);
+    }
+    let [a, b, c, d] = rows;
+    Some([a?, b?, c?, d?])
+}
+
+impl Loop<'_> {
+    /// The length of the formation's state in lanes when integrator stages can keep it
+    /// there ([`Loop::lane_stage`]): every robot in a lane group and every export a plant
+    /// state, so that a follower reads its leader's exports from that state. `None` else.
+    #[must_use]
+    pub fn lane_state_len(&self) -> Option<usize> {
+        let resident =
+            self.layout.export_states.is_some() && self.groups.iter().all(|g| !g.params.is_empty());
+        resident.then(|| self.groups.len() * self.layout.n_states())
+    }
+
+    /// The formation's state `x` (robots in formation order) in lanes: group `g`'s state
+    /// value `k` at `xl[g·n + k]`, lane `i` from the group's robot `i` (and unused lanes
+    /// from its first robot).
+    pub fn to_lanes(&self, x: &[f64], xl: &mut [Lanes]) {
+        let n = self.layout.n_states();
+        for (g, dst) in self.groups.iter().zip(xl.chunks_mut(n)) {
+            gather(dst, g.lane.map(|r| &x[r * n..(r + 1) * n]));
+        }
+    }
+
+    /// The state in lanes `xl` back into `x` (the used lanes).
+    pub fn from_lanes(&self, xl: &[Lanes], x: &mut [f64]) {
+        let n = self.layout.n_states();
+        for (g, src) in self.groups.iter().zip(xl.chunks(n)) {
+            scatter_rows(src, &g.robots, x, n, |row| row);
+        }
+    }
+
+    /// [`Loop::stage`] on the formation's state in lanes ([`Loop::to_lanes`]; only when
+    /// [`Loop::lane_state_len`] is `Some`): the same bits, lane by lane, as `stage` in
+    /// lanes, without moving the state in and out of lanes at every stage.
+    ///
+    /// # Errors
+    /// [`Stop`] when the model rejects a slice.
+    pub fn lane_stage(
+        &self,
+        t: f64,
+        regimes: &[usize],
+        xl: &[Lanes],
+        dxl: &mut [Lanes],
+        s: &mut Scratch,
+    ) -> Result<(), Stop> {
+        self.lane_eval(Kernel::Rates, t, regimes, xl, dxl, s)
+            .map(|_| ())
+    }
+
+    /// [`Loop::rhs`] on the formation's state `x`, also in lanes as `xl`, with the rates in
+    /// lanes `dxl` (only when [`Loop::lane_state_len`] is `Some`): the same bits, the same
+    /// outputs left in `s` and the same checks.
+    ///
+    /// # Errors
+    /// [`Stop`] at the first non-finite state or output or domain violation (robots in
+    /// formation order).
+    pub fn lane_rhs(
+        &self,
+        t: f64,
+        regimes: &[usize],
+        x: &[f64],
+        xl: &[Lanes],
+        dxl: &mut [Lanes],
+        s: &mut Scratch,
+    ) -> Result<(), Stop> {
+        let finite = self.lane_eval(Kernel::Full, t, regimes, xl, dxl, s)? && lanes_finite(xl);
+        let n = self.layout.n_states();
+        (0..self.robots()).try_for_each(|r| match finite {
+            true => self.check_domains(t, r, s, false),
+            false => self.check(t, r, &x[r * n..(r + 1) * n], s),
+        })
+    }
+
+    /// Every group's `kernel` in lanes at `t` on the state in lanes `xl`, the rates into
+    /// `dxl`; the full kernel's outputs also into each robot's row of `s`, and whether they
+    /// are all finite (`true` for the rates-only kernel, which nothing checks).
+    fn lane_eval(
+        &self,
+        kernel: Kernel,
+        t: f64,
+        regimes: &[usize],
+        xl: &[Lanes],
+        dxl: &mut [Lanes],
+        s: &mut Scratch,
+    ) -> Result<bool, Stop> {
+        self.shared(t, s)?;
+        let n = self.layout.n_states();
+        let mut finite = true;
+        let [shared, own, _, out] = &mut s.lanes;
+        let out = match kernel {
+            Kernel::Rates => &mut out[..n + self.layout.n_exports],
+            Kernel::Full => &mut out[..],
+        };
+        for (g, (x, dx)) in self.groups.iter().zip(xl.chunks(n).zip(dxl.chunks_mut(n))) {
+            self.own_lanes(t, g, regimes, xl, &s.shared, &mut s.own, own)?;
+            self.model
+                .robot_lanes(kernel, &g.params, shared, own, x, out)
+                .map_err(|e| self.model_error(t, g.robots[0], e))?;
+            match kernel {
+                Kernel::Rates => dx.copy_from_slice(&out[..n]),
+                Kernel::Full => {
+                    finite &= lanes_finite(out);
+                    scatter(out, &g.robots, &mut s.full);
+                    self.rates_of_full(s.n_ctrl_out, out, dx);
+                }
+            }
+        }
+        Ok(finite)
+    }
+
+    /// Group `g`'s own inputs in lanes at `t` with the formation's state in lanes `xl`: as
+    /// [`Loop::own_inputs`] gives them robot by robot (the fault regime and channels go
+    /// through the robots' rows `rows`).
+    #[allow(clippy::too_many_arguments)]
+    fn own_lanes(
+        &self,
+        t: f64,
+        g: &Group,
+        regimes: &[usize],
+        xl: &[Lanes],
+        shared: &[f64],
+        rows: &mut [Vec<f64>],
+        own: &mut [Lanes],
+    ) -> Result<(), Stop> {
+        let l = self.layout;
+        let (n, states) = (l.n_states(), l.export_states.as_deref().unwrap_or(&[]));
+        own[0] = Lanes::splat(t);
+        for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
+            *o = Lanes::new(g.leaders.map(|at| match at {
+                None => shared[e],
+                Some((h, j)) => xl[h * n + states[e]].as_array_ref()[j],
+            }));
+        }
+        let at = 1 + l.leader_map.len();
+        for &r in &g.robots {
+            self.fault_inputs(t, r, regimes[r], &mut rows[r][at..])?;
+        }
+        for (k, o) in own.iter_mut().enumerate().skip(at) {
+            *o = Lanes::new(g.lane.map(|r| rows[r][k]));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rt::SizeError;
+    use crate::sim::FaultSource;
+
+    /// A fault source whose robot 3 (index 2) has given channels, the others the spec's
+    /// regime 1.
+    struct Given;
+
+    impl FaultSource for Given {
+        fn next_switch(&self, _: f64) -> Option<f64> {
+            None
+        }
+        fn regime(&self, _: usize, _: f64) -> usize {
+            1
+        }
+        fn spec_regime(&self, robot: usize, regime: usize) -> Option<usize> {
+            (robot != 2).then_some(regime)
+        }
+        fn channels(
+            &self,
+            _: usize,
+            t: f64,
+            _: usize,
+            _: &[f64],
+            out: &mut [f64],
+        ) -> Result<(), SizeError> {
+            out.fill(0.9 - 0.1 * t);
+            Ok(())
+        }
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// With the formation's state held in lanes, the rates-only stages and the full
+    /// evaluation give the bits of the same evaluations in lanes on the robots' rows, and
+    /// leave the same outputs, whether the fault channels are the spec's or given; the
+    /// state goes into lanes and back unchanged.
+    #[test]
+    fn stages_on_the_state_in_lanes_are_the_stages_in_lanes() {
+        let p = crate::sim::Paper::new();
+        let own = p.faults();
+        let sources: [&dyn FaultSource; 2] = [&own, &Given];
+        for faults in sources {
+            let lp = Loop::new(&p.model, &p.layout, &p.formation, &p.params, faults, true);
+            let m = lp
+                .lane_state_len()
+                .expect("the paper's exports are plant states");
+            let n = lp.robots() * p.layout.n_states();
+            let (mut x, mut dx, mut back) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let (mut xl, mut dxl) = (vec![Lanes::ZERO; m], vec![Lanes::ZERO; m]);
+            let mut s = lp.scratch();
+            let regimes = vec![1; lp.robots()];
+            lp.init(0.0, &regimes, &mut x, &mut s).unwrap();
+            lp.to_lanes(&x, &mut xl);
+            lp.from_lanes(&xl, &mut back);
+            assert_eq!(bits(&back), bits(&x));
+            for t in [0.5, 0.5, 0.75] {
+                lp.stage(t, &regimes, &x, &mut dx, &mut s).unwrap();
+                lp.lane_stage(t, &regimes, &xl, &mut dxl, &mut s).unwrap();
+                lp.from_lanes(&dxl, &mut back);
+                assert_eq!(bits(&back), bits(&dx), "stage at {t}");
+            }
+            lp.rhs(0.0, &regimes, &x, &mut dx, &mut s).unwrap();
+            let full = s.full.clone();
+            lp.lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut s)
+                .unwrap();
+            lp.from_lanes(&dxl, &mut back);
+            assert_eq!(bits(&back), bits(&dx));
+            assert_eq!(s.full, full);
+        }
+    }
+
+    /// Lanes scatter into the rows of their robots, in a full group and in a partial one,
+    /// whether the rows are vectors or stretches of one slice (a formation's state).
+    #[test]
+    fn lanes_scatter_into_their_robots_rows() {
+        let src: Vec<Lanes> = (0..3)
+            .map(|k| Lanes::new(std::array::from_fn(|i| (10 * k + i) as f64)))
+            .collect();
+        for robots in [vec![0, 2, 3, 5], vec![1, 4], vec![5, 3, 2, 0]] {
+            let mut dst = vec![vec![-1.0; 3]; 6];
+            scatter(&src, &robots, &mut dst);
+            for (r, row) in dst.iter().enumerate() {
+                let want: Vec<f64> = match robots.iter().position(|&x| x == r) {
+                    Some(i) => (0..3).map(|k| (10 * k + i) as f64).collect(),
+                    None => vec![-1.0; 3],
+                };
+                assert_eq!(row, &want, "robots {robots:?}, row {r}");
+            }
+            let mut flat = vec![-1.0; 3 * 6];
+            scatter_rows(&src, &robots, &mut flat, 3, |row| row);
+            assert_eq!(flat, dst.concat(), "robots {robots:?}, one slice");
+        }
+    }
+}
