@@ -381,7 +381,6 @@ impl<'a> Loop<'a> {
     /// Robot `r`'s fault inputs at `t` in `regime` into `own` (its own inputs from the
     /// regime on): the spec's regime, or the regime that says "given" and the channels of
     /// the fault source.
-    #[inline]
     pub(super) fn fault_inputs(
         &self,
         t: f64,

@@ -96,7 +96,6 @@ pub(super) fn scatter(src: &[Lanes], robots: &[usize], dst: &mut [Vec<f64>]) {
 /// Lane `i` of `src` into the first values of row `robots[i]` of `dst`, whose rows are
 /// `len` values of type `T` and `row` sees as `f64` values: four disjoint rows at once
 /// for a full group in increasing order, lane by lane else.
-#[inline]
 fn scatter_rows<T>(
     src: &[Lanes],
     robots: &[usize],

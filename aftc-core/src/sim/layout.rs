@@ -19,9 +19,6 @@ pub struct Check {
     pub lo: usize,
     /// Output index of the upper end.
     pub hi: usize,
-    /// Where the block's outputs start among a robot's full kernel outputs (the
-    /// controller's, then the plant's).
-    pub at: usize,
 }
 
 impl Check {
@@ -29,8 +26,8 @@ impl Check {
     /// start.
     #[must_use]
     pub fn values(&self, s: &super::closed_loop::Scratch, r: usize) -> (f64, f64, f64) {
-        let row = &s.full[r][self.at..];
-        (row[self.value], row[self.lo], row[self.hi])
+        let v = |k| s.output(r, self.block, k);
+        (v(self.value), v(self.lo), v(self.hi))
     }
 }
 
@@ -100,10 +97,6 @@ fn roles(p: &Program, b: Block, role: Role) -> Range<usize> {
 
 fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
     let outs = &p.block(b).outputs;
-    let at = match b {
-        Block::Plant => p.block(Block::Controller).outputs.len(),
-        _ => 0,
-    };
     outs.iter()
         .enumerate()
         .filter(|(_, o)| o.role == lo)
@@ -116,7 +109,6 @@ fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
                 value,
                 lo: k,
                 hi: up,
-                at,
             })
         })
         .collect()

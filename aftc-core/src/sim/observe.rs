@@ -206,7 +206,7 @@ pub struct Observer<'a> {
     trace: Trace,
     /// The envelope so far, one bin per row of the trace.
     envelope: Envelope,
-    /// The summary so far: its margins (the ranges are in `outputs` and `states`).
+    /// The summary so far: its margins (the ranges are in `ranged`).
     summary: Summary,
 }
 
@@ -475,8 +475,8 @@ fn per_robot_values<'a>(
     })
 }
 
-/// Empties a bin of `m` lows and `m` highs: the lows at +∞, the highs at −∞, so that every
-/// value widens it.
+/// Empties a bin (its lows, then as many highs): the lows at +∞, the highs at −∞, so that
+/// every value widens it.
 fn reset_bin(bin: &mut [f64]) {
     let (lo, hi) = bin.split_at_mut(bin.len() / 2);
     lo.fill(f64::INFINITY);
