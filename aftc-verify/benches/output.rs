@@ -13,7 +13,7 @@ fn output(c: &mut Criterion) {
     let study = Study::Mode(None);
     let (mode, vs) = variants(&spec, &study, &[]).expect("the default study");
     let settings = Settings::from_spec(&spec);
-    let outcomes = run_variants(&spec, mode.as_deref(), &vs, &settings, &|_, _| {})
+    let outcomes = run_variants(&spec, mode.as_deref(), &vs, &settings, &|_, _| {}, None)
         .expect("the reference run starts");
     let run = &outcomes[0].run;
     let dir = std::env::temp_dir().join(format!("aftc-bench-output-{}", std::process::id()));

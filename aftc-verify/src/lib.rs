@@ -16,4 +16,5 @@ pub mod sample;
 pub mod simulate;
 pub mod sos;
 pub mod theorem;
+pub mod trace_file;
 pub mod verify;

@@ -4,6 +4,8 @@
 //! (spec file and hash, aftc version, command line, mode, overrides, integrator).
 
 use crate::models::{Engine, model_for};
+use crate::report::plot::Figure;
+use crate::trace_file::written_while_running;
 use aftc_core::sim::{Integrator, Run, Settings, Stop, StopKind, simulate};
 use aftc_core::spec::{OverrideError, Spec, Study};
 use rayon::prelude::*;
@@ -339,22 +341,40 @@ pub struct Outcome {
     pub report: RunReport,
     /// The run (trace, envelope and final state).
     pub run: Run,
+    /// Where its trace was written while it ran, if it was.
+    pub trace_file: Option<PathBuf>,
+}
+
+/// The directory of variant `v`'s files under `dir`: `dir` itself when it is the study's
+/// only variant (`alone`), else a subdirectory named after its label.
+#[must_use]
+pub fn outcome_dir(dir: &Path, v: &Variant, alone: bool) -> PathBuf {
+    if alone {
+        dir.to_path_buf()
+    } else {
+        dir.join(v.label.replace(['=', '+', ',', ' ', '@'], "_"))
+    }
 }
 
 /// Runs every variant of `spec` in parallel; `progress(k, t)` reports variant `k` at `t`.
+/// With `out`, each variant's `trace.csv` is written into its [`outcome_dir`] under `out`
+/// while it runs.
 ///
 /// # Errors
-/// A message for a bad override or a run that cannot start.
+/// A message for a bad override, a run that cannot start or a trace that cannot be
+/// written.
 pub fn run_variants(
     spec: &Spec,
     mode: Option<&str>,
     variants: &[Variant],
     settings: &Settings,
     progress: &(dyn Fn(usize, f64) + Sync),
+    out: Option<&Path>,
 ) -> Result<Vec<Outcome>, String> {
     let (model, engine) = model_for(spec).map_err(|e| e.to_string())?;
     let command: Vec<String> = std::env::args().collect();
     let file = SpecFile::of(spec);
+    let alone = variants.len() == 1;
     variants
         .par_iter()
         .enumerate()
@@ -364,9 +384,15 @@ pub fn run_variants(
                 v.sets.iter().map(|s| (s.name.clone(), s.value)).collect();
             let params = spec.param_table(mode, &sets).map_err(|e| e.to_string())?;
             let start = std::time::Instant::now();
-            let run = simulate(spec, model.as_ref(), &params.values, settings, &mut |t| {
-                progress(k, t);
-            })
+            let trace_file = out.map(|d| outcome_dir(d, v, alone).join("trace.csv"));
+            let run = |watch: &mut dyn aftc_core::sim::Watch| {
+                simulate(spec, model.as_ref(), &params.values, settings, watch)
+            };
+            let mut progress = |t| progress(k, t);
+            let run = match &trace_file {
+                Some(path) => written_while_running(path, &mut progress, run)?,
+                None => run(&mut progress),
+            }
             .map_err(|e| format!("{}: {e}", v.label))?;
             let report = RunReport {
                 aftc_version: env!("CARGO_PKG_VERSION"),
@@ -391,19 +417,26 @@ pub fn run_variants(
                 wall_seconds: start.elapsed().as_secs_f64(),
                 summary: run.summary.clone(),
             };
-            Ok(Outcome { report, run })
+            Ok(Outcome {
+                report,
+                run,
+                trace_file,
+            })
         })
         .collect()
 }
 
-/// Writes `trace.csv`, `envelope.csv` and `summary.json` of an outcome into `dir`
-/// (created).
+/// Writes `trace.csv` (unless the run wrote it there as it ran), `envelope.csv` and
+/// `summary.json` of an outcome into `dir` (created).
 ///
 /// # Errors
 /// I/O errors, with the path.
 pub fn write_outcome(o: &Outcome, dir: &Path) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
-    write_file(&dir.join("trace.csv"), |w| o.run.trace.write_csv(w))?;
+    let trace = dir.join("trace.csv");
+    if o.trace_file.as_ref() != Some(&trace) {
+        write_file(&trace, |w| o.run.trace.write_csv(w))?;
+    }
     let t = o.run.trace.column("t").unwrap_or_default();
     write_file(&dir.join("envelope.csv"), |w| {
         o.run.envelope.write_csv(&t, w)
@@ -482,15 +515,16 @@ pub fn render_figures(
         .map(|r| r as &(dyn Fn(f64) -> (f64, f64) + Sync));
     let runs: Vec<Labelled<'_>> = outcomes.iter().map(Labelled::of).collect();
     let defs: Vec<_> = spec.figures.iter().filter(|f| &f.study == study).collect();
-    let done: Vec<(Vec<PathBuf>, (String, usize))> = defs
+    let figs: Vec<_> = defs
         .par_iter()
-        .map(|def| {
-            let fig = build(def, spec, reference.map(|r| r as _), &runs);
-            let files = crate::report::plot::render(&fig, &dir.join(&def.id))
-                .map_err(|e| format!("figure {}: {e}", def.id))?;
-            Ok((files, (def.id.clone(), fig.non_finite_count())))
-        })
-        .collect::<Result<_, String>>()?;
+        .map(|def| build(def, spec, reference.map(|r| r as _), &runs))
+        .collect();
+    let done = longest_first(&figs, |k, fig| -> Result<_, String> {
+        let files = crate::report::plot::render(fig, &dir.join(&defs[k].id))
+            .map_err(|e| format!("figure {}: {e}", defs[k].id))?;
+        Ok((files, (defs[k].id.clone(), fig.non_finite_count())))
+    });
+    let done: Vec<(Vec<PathBuf>, (String, usize))> = done.into_iter().collect::<Result<_, _>>()?;
     let mut out = Rendered::default();
     for (files, skipped) in done {
         out.files.extend(files);
@@ -499,6 +533,31 @@ pub fn render_figures(
         }
     }
     Ok(out)
+}
+
+/// `draw(k, fig)` for every figure, on every thread of the pool, each thread taking the
+/// costliest figure not yet taken ([`Figure::work`]): the figures end close together.
+/// The results are in the figures' order.
+fn longest_first<R: Send + Sync>(
+    figs: &[Figure],
+    draw: impl Fn(usize, &Figure) -> R + Sync,
+) -> Vec<R> {
+    let mut order: Vec<usize> = (0..figs.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(figs[k].work()));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::OnceLock<R>> = figs.iter().map(|_| Default::default()).collect();
+    (0..rayon::current_num_threads().min(figs.len()))
+        .into_par_iter()
+        .for_each(|_| {
+            while let Some(&k) = order.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
+            {
+                let _ = slots[k].set(draw(k, &figs[k]));
+            }
+        });
+    slots
+        .into_iter()
+        .filter_map(std::sync::OnceLock::into_inner)
+        .collect()
 }
 
 /// Robot 0's position as a function of time, through the model's reference block.

@@ -20,7 +20,8 @@ fn studies(spec: &Spec) -> Vec<(Study, Vec<Outcome>)> {
             continue;
         }
         let (mode, vs) = variants(spec, &f.study, &[]).unwrap();
-        let outcomes = run_variants(spec, mode.as_deref(), &vs, &settings, &|_, _| {}).unwrap();
+        let outcomes =
+            run_variants(spec, mode.as_deref(), &vs, &settings, &|_, _| {}, None).unwrap();
         out.push((f.study.clone(), outcomes));
     }
     out

@@ -4,11 +4,11 @@
 //! step's extremes, an interrupted run keeps a complete partial trace, and a horizon that
 //! is never reached costs no memory up front.
 
-use aftc_core::sim::{Integrator, Interrupt, Run, Settings, StopKind, simulate};
+use aftc_core::sim::{Integrator, Interrupt, Run, Settings, StopKind, Watch, simulate};
 use aftc_core::spec::Spec;
 use aftc_tests::li2023;
 
-fn run(mode: Option<&str>, settings: &Settings, progress: &mut dyn FnMut(f64)) -> Run {
+fn run(mode: Option<&str>, settings: &Settings, progress: &mut dyn Watch) -> Run {
     let s = Spec::default_spec().unwrap();
     let p = s.param_table(mode, &[]).unwrap();
     simulate(&s, &li2023::Model, &p.values, settings, progress).unwrap()

@@ -126,6 +126,26 @@ fn exact(v: f64) -> Rat {
 /// `r` rounded to the nearest f64 (ties to even), `±inf` beyond the f64 range.
 #[must_use]
 pub fn to_f64(r: &Rat) -> f64 {
+    small_quotient(r).unwrap_or_else(|| nearest(r))
+}
+
+/// The largest integer magnitude below which every integer is an f64.
+const EXACT_INTEGERS: u64 = 1 << 53;
+
+/// `r` rounded to the nearest f64 when its numerator and denominator are both f64s: then
+/// one IEEE division rounds their exact quotient, as [`nearest`] does, without big
+/// integers.
+fn small_quotient(r: &Rat) -> Option<f64> {
+    let n = r.numer().to_i64()?;
+    let d = r.denom().to_i64()?;
+    let exact = |k: i64| k.unsigned_abs() <= EXACT_INTEGERS;
+    #[allow(clippy::cast_precision_loss)] // both are exact f64s (checked)
+    (exact(n) && exact(d)).then(|| n as f64 / d as f64)
+}
+
+/// `r` rounded to the nearest f64 from its enclosure: ties to even, `±inf` beyond the f64
+/// range.
+fn nearest(r: &Rat) -> f64 {
     let (lo, hi) = enclose(r);
     if lo == hi {
         return lo;
@@ -266,6 +286,28 @@ mod tests {
         let third = Rat::new(1.into(), 3.into());
         let (lo, hi) = enclose(&third);
         assert!(exact(lo) < third && third < exact(hi) && next_up(lo) == hi);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn small_quotients_round_as_the_enclosure_does(
+            n in -(1i64 << 53)..=(1i64 << 53),
+            d in 1i64..=(1i64 << 53),
+            shift in 0u32..12,
+        ) {
+            // Small denominators too, where quotients are often exact or ties.
+            let d = (d >> (4 * shift)).max(1);
+            let q = Rat::new(n.into(), d.into());
+            proptest::prop_assert_eq!(small_quotient(&q).map(f64::to_bits), Some(nearest(&q).to_bits()));
+        }
+    }
+
+    #[test]
+    fn big_quotients_take_the_enclosure() {
+        let big = Rat::new((BigInt::one() << 53) + 1, 2.into());
+        assert_eq!(small_quotient(&big), None);
+        assert_eq!(to_f64(&big), nearest(&big));
+        assert_eq!(to_f64(&r("9007199254740993")), 9007199254740992.0);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use super::closed_loop::{Loop, Scratch, Stop, StopKind};
 use super::observe::Observer;
-use super::{Integrator, Run, Settings, SimError};
+use super::{Integrator, Run, Settings, SimError, Watch};
 use crate::rt::{Lanes, Scalar};
 
 /// A tiny fraction of a step, to compare times on a grid.
@@ -86,7 +86,7 @@ pub fn run(
     lp: &Loop<'_>,
     settings: &Settings,
     obs: &mut Observer<'_>,
-    progress: &mut dyn FnMut(f64),
+    watch: &mut dyn Watch,
 ) -> Result<Run, SimError> {
     let n = lp.robots() * lp.layout.n_states();
     let mut st = State {
@@ -112,7 +112,7 @@ pub fn run(
         st,
         settings,
         obs,
-        progress,
+        watch,
         rows,
         next_row: 0,
         next_break: 0.0,
@@ -159,7 +159,7 @@ struct Driver<'a, 'o, 'c, 'p> {
     st: State<'a, 'a>,
     settings: &'a Settings,
     obs: &'o mut Observer<'c>,
-    progress: &'p mut dyn FnMut(f64),
+    watch: &'p mut dyn Watch,
     /// The output instants.
     rows: Grid,
     /// The index of the next output instant.
@@ -223,9 +223,12 @@ impl Driver<'_, '_, '_, '_> {
         let row = last || t >= self.next_out() - self.tol;
         if row {
             self.next_row = self.rows.after(t);
-            (self.progress)(t);
         }
         self.obs.observe(t, x, &self.st.s, row);
+        if row {
+            let trace = self.obs.trace();
+            self.watch.row(&trace.columns, trace.last_row());
+        }
         Ok(())
     }
 

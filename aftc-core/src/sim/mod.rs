@@ -61,7 +61,9 @@ impl Paper {
 pub use closed_loop::{FaultSource, Formation, Loop, Scratch, SpecFaults, Stop, StopKind};
 pub use faults::next_switch;
 pub use layout::{Check, Layout, Source};
-pub use observe::{Envelope, Extreme, Margin, Observer, Range, Summary, Trace};
+pub use observe::{
+    Envelope, Extreme, Margin, Observer, Range, Summary, Trace, write_csv_header, write_csv_rows,
+};
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -242,6 +244,22 @@ pub enum SimError {
     NoStates(String),
 }
 
+/// What the caller sees of a run while it integrates: every trace row as it is recorded.
+///
+/// Any `FnMut(f64)` is a watch that is told the time of each row (a progress bar);
+/// a watch that keeps the rows can write the trace while the run goes on.
+pub trait Watch {
+    /// The run recorded a trace row: `row` holds `t` (seconds), then the values of the
+    /// trace's other `columns` (`columns[0]` is `t`).
+    fn row(&mut self, columns: &[String], row: &[f64]);
+}
+
+impl<F: FnMut(f64)> Watch for F {
+    fn row(&mut self, _: &[String], row: &[f64]) {
+        self(row[0]);
+    }
+}
+
 /// Simulates the spec's formation with its own fault schedule.
 ///
 /// # Errors
@@ -251,7 +269,7 @@ pub fn simulate(
     model: &(dyn Model + Sync),
     params: &[Vec<f64>],
     settings: &Settings,
-    progress: &mut dyn FnMut(f64),
+    watch: &mut dyn Watch,
 ) -> Result<Run, SimError> {
     let prog = Program::new(spec)?;
     let faults = SpecFaults {
@@ -260,7 +278,7 @@ pub fn simulate(
     };
     let formation = Formation::from_spec(spec);
     simulate_with(
-        spec, &prog, model, &formation, params, &faults, settings, progress,
+        spec, &prog, model, &formation, params, &faults, settings, watch,
     )
 }
 
@@ -277,7 +295,7 @@ pub fn simulate_with(
     params: &[Vec<f64>],
     faults: &dyn FaultSource,
     settings: &Settings,
-    progress: &mut dyn FnMut(f64),
+    watch: &mut dyn Watch,
 ) -> Result<Run, SimError> {
     if model.fingerprint() != prog.fingerprint() {
         return Err(SimError::Fingerprint {
@@ -300,7 +318,7 @@ pub fn simulate_with(
     )
     .and_then(|o| o.with_envelope(&settings.envelope))
     .map_err(SimError::Setting)?;
-    let mut run = integrate::run(&lp, settings, &mut obs, progress)?;
+    let mut run = integrate::run(&lp, settings, &mut obs, watch)?;
     (run.trace, run.envelope, run.summary) = obs.into_parts();
     Ok(run)
 }

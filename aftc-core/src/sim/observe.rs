@@ -107,15 +107,42 @@ impl Trace {
     pub fn write_csv(&self, w: &mut dyn Write) -> std::io::Result<()> {
         write_table(w, &self.columns, &self.data)
     }
+
+    /// The last row recorded (`t`, then the values in column order); empty before the
+    /// first.
+    #[must_use]
+    pub fn last_row(&self) -> &[f64] {
+        let n = self.columns.len();
+        self.data
+            .get(self.data.len().saturating_sub(n)..)
+            .unwrap_or_default()
+    }
 }
 
-/// Writes a CSV table: the header, then the rows of `data` (`columns.len()` values each),
-/// through one buffer per block of rows.
+/// Writes a CSV table: the header, then the rows of `data` (`columns.len()` values each).
 fn write_table(w: &mut dyn Write, columns: &[String], data: &[f64]) -> std::io::Result<()> {
-    writeln!(w, "{}", columns.join(","))?;
+    write_csv_header(w, columns)?;
+    write_csv_rows(w, columns.len(), data)
+}
+
+/// Writes the header line of a CSV table of `columns`, as [`Trace::write_csv`] does.
+///
+/// # Errors
+/// I/O errors of `w`.
+pub fn write_csv_header(w: &mut dyn Write, columns: &[String]) -> std::io::Result<()> {
+    writeln!(w, "{}", columns.join(","))
+}
+
+/// Writes rows of a CSV table (`data` holds `width` values per row), as
+/// [`Trace::write_csv`] does, through one buffer per block of rows: a table written in
+/// pieces by [`write_csv_header`] and this is the same bytes as one written at once.
+///
+/// # Errors
+/// I/O errors of `w`.
+pub fn write_csv_rows(w: &mut dyn Write, width: usize, data: &[f64]) -> std::io::Result<()> {
     let mut fmt = ryu::Buffer::new();
     let mut buf = Vec::with_capacity(1 << 16);
-    for row in data.chunks(columns.len().max(1)) {
+    for row in data.chunks(width.max(1)) {
         for (k, &v) in row.iter().enumerate() {
             if k > 0 {
                 buf.push(b',');
@@ -376,6 +403,12 @@ impl<'a> Observer<'a> {
             self.envelope.hi.extend_from_slice(&self.bin[m..]);
             reset_bin(&mut self.bin);
         }
+    }
+
+    /// The trace so far.
+    #[must_use]
+    pub fn trace(&self) -> &Trace {
+        &self.trace
     }
 
     /// The margins so far, per robot (domains, then bounds).

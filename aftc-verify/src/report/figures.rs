@@ -26,6 +26,9 @@ pub struct Labelled<'a> {
     pub label: String,
     /// Its trace.
     pub trace: &'a Trace,
+    /// The trace's columns, in the order of its `columns`, each taken out of the rows when
+    /// a figure first reads it.
+    by_column: Vec<std::sync::OnceLock<Vec<f64>>>,
     /// The extremes of its fast signals between trace rows.
     pub envelope: &'a Envelope,
     /// When and why it stopped early (not counting an interruption).
@@ -59,9 +62,24 @@ impl<'a> Labelled<'a> {
         Labelled {
             label,
             trace: &o.run.trace,
+            by_column: o
+                .run
+                .trace
+                .columns
+                .iter()
+                .map(|_| Default::default())
+                .collect(),
             envelope: &o.run.envelope,
             stop,
         }
+    }
+
+    /// The values of trace column `name`, if the trace has it.
+    #[must_use]
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        let k = self.trace.columns.iter().position(|c| c == name)?;
+        let column = self.by_column[k].get_or_init(|| self.trace.column(name).unwrap_or_default());
+        Some(column)
     }
 }
 
@@ -197,23 +215,29 @@ pub fn typeset(formula: &str) -> String {
     out
 }
 
-fn points(trace: &Trace, col: &str) -> Option<Vec<(f64, f64)>> {
-    let t = trace.column("t")?;
-    Some(t.into_iter().zip(trace.column(col)?).collect())
+fn points(run: &Labelled<'_>, col: &str) -> Option<Vec<(f64, f64)>> {
+    let t = run.column("t")?;
+    Some(
+        t.iter()
+            .copied()
+            .zip(run.column(col)?.iter().copied())
+            .collect(),
+    )
 }
 
 /// The series of column `col` of a run: its envelope where the run recorded one, else its
 /// trace samples.
 fn column_series(run: &Labelled<'_>, col: &str, label: String, colour: Colour) -> Option<Series> {
-    if let (Some((lo, hi)), Some(t)) = (run.envelope.column(col), run.trace.column("t")) {
+    if let (Some((lo, hi)), Some(t)) = (run.envelope.column(col), run.column("t")) {
         let bins = t
-            .into_iter()
+            .iter()
+            .copied()
             .zip(lo)
             .zip(hi)
             .map(|((t, lo), hi)| (t, lo, hi));
         return Some(Series::envelope(label, bins, colour));
     }
-    Some(Series::new(label, points(run.trace, col)?, colour))
+    Some(Series::new(label, points(run, col)?, colour))
 }
 
 /// Tints of the fault windows, one per window of the schedule.
@@ -267,7 +291,7 @@ fn bound_series(spec: &Spec, run: &Labelled<'_>, signal: &str, robot: u32) -> Ve
     ];
     ends.into_iter()
         .filter_map(|(end, label, style)| {
-            let p = points(run.trace, &format!("{signal}_{end}_{robot}"))?;
+            let p = points(run, &format!("{signal}_{end}_{robot}"))?;
             Some(Series::new(label.trim_end(), p, Colour::Black).styled(style))
         })
         .collect()
@@ -433,7 +457,7 @@ fn stop_events(runs: &[Labelled<'_>]) -> Vec<Event> {
 fn time_figure(def: &FigureDef, spec: &Spec, runs: &[Labelled<'_>]) -> Figure {
     let ends = runs
         .iter()
-        .filter_map(|r| r.trace.column("t").and_then(|t| t.last().copied()));
+        .filter_map(|r| r.column("t").and_then(|t| t.last().copied()));
     let stops = runs.iter().filter_map(|r| r.stop.as_ref().map(|s| s.0));
     let t_end = ends.chain(stops).fold(0.0, f64::max);
     let mut fig = Figure::new(def.title.clone(), "time t [s]");
@@ -478,7 +502,7 @@ fn plane_figure(
     let Some(run) = runs.first() else {
         return trajectory(&def.title, &[], &[]);
     };
-    let t = run.trace.column("t").unwrap_or_default();
+    let t = run.column("t").unwrap_or_default();
     let sample = |t: f64, (x, y): (f64, f64), heading: Option<f64>| PathSample { t, x, y, heading };
     let mut paths: Vec<RobotPath> = reference
         .map(|reference| RobotPath {
@@ -493,13 +517,11 @@ fn plane_figure(
         .into_iter()
         .collect();
     for &r in &def.robots {
-        let (Some(x), Some(y)) = (
-            run.trace.column(&format!("x_{r}")),
-            run.trace.column(&format!("y_{r}")),
-        ) else {
+        let (Some(x), Some(y)) = (run.column(&format!("x_{r}")), run.column(&format!("y_{r}")))
+        else {
             continue;
         };
-        let th = run.trace.column(&format!("theta_{r}"));
+        let th = run.column(&format!("theta_{r}"));
         let samples = (0..t.len())
             .map(|k| sample(t[k], (x[k], y[k]), th.as_ref().map(|h| h[k])))
             .collect();

@@ -8,8 +8,8 @@ use aftc_verify::diag::load_spec;
 use aftc_verify::outdir::Staged;
 use aftc_verify::progress::Progress;
 use aftc_verify::simulate::{
-    Outcome, Variant, check_mode, constraint_lines, render_figures, run_variants, study_of,
-    variants, write_outcome,
+    Outcome, Variant, check_mode, constraint_lines, outcome_dir, render_figures, run_variants,
+    study_of, variants, write_outcome,
 };
 use rayon::prelude::*;
 use std::path::Path;
@@ -49,36 +49,24 @@ fn settings(spec: &Spec, a: &SimArgs, stop: &Interrupt) -> Settings {
     s
 }
 
-/// Runs the variants of a study, each with its progress.
+/// Runs the variants of a study, each with its progress, writing their traces into `dir`
+/// as they run.
 fn run_study(
     spec: &Spec,
     mode: Option<&str>,
     variants: &[Variant],
     st: &Settings,
+    dir: &Path,
 ) -> miette::Result<Vec<Outcome>> {
     let progress = Progress::new();
     let tasks: Vec<_> = variants
         .iter()
         .map(|v| progress.task(&format!("simulate [{}]", v.label), st.t_end, "s"))
         .collect();
-    let outcomes = run_variants(spec, mode, variants, st, &|k, t| tasks[k].set(t)).map_err(err);
+    let outcomes =
+        run_variants(spec, mode, variants, st, &|k, t| tasks[k].set(t), Some(dir)).map_err(err);
     tasks.iter().for_each(|t| t.finish());
     outcomes
-}
-
-/// The directory of an outcome under `dir`: `dir` itself for a single run, else one
-/// subdirectory per variant.
-fn outcome_dir(dir: &Path, o: &Outcome, alone: bool) -> std::path::PathBuf {
-    if alone {
-        dir.to_path_buf()
-    } else {
-        dir.join(
-            o.report
-                .variant
-                .label
-                .replace(['=', '+', ',', ' ', '@'], "_"),
-        )
-    }
 }
 
 /// Writes each outcome of a study into `dir` (a subdirectory per variant when there are
@@ -95,7 +83,7 @@ fn write_study(
         || {
             outcomes
                 .par_iter()
-                .try_for_each(|o| write_outcome(o, &outcome_dir(dir, o, alone)))
+                .try_for_each(|o| write_outcome(o, &outcome_dir(dir, &o.report.variant, alone)))
         },
         || render_figures(spec, study, outcomes, figs),
     );
@@ -161,7 +149,7 @@ pub fn simulate_cmd(a: &SimArgs, stop: &Interrupt) -> miette::Result<End> {
     let (mode, vs) =
         variants(&spec, &study, &a.sets).unwrap_or_else(|e| checks::usage("simulate", e));
     let out = Staged::new(&a.out).map_err(err)?;
-    let outcomes = run_study(&spec, mode.as_deref(), &vs, &st)?;
+    let outcomes = run_study(&spec, mode.as_deref(), &vs, &st, out.path())?;
     write_study(&spec, &study, &outcomes, out.path(), out.path())?;
     let dest = out.commit().map_err(err)?;
     say!("  wrote {}", dest.display());
@@ -200,8 +188,8 @@ pub fn paper_cmd(
     let mut end = End::Completed;
     for study in &studies {
         let (mode, vs) = variants(&spec, study, &[]).map_err(err)?;
-        let outcomes = run_study(&spec, mode.as_deref(), &vs, &st)?;
         let dir = staged.path().join(study_dir(study));
+        let outcomes = run_study(&spec, mode.as_deref(), &vs, &st, &dir)?;
         write_study(&spec, study, &outcomes, &dir, staged.path())?;
         if stop.is_raised() {
             end = End::Interrupted;

@@ -370,6 +370,22 @@ impl Figure {
         self.panels.iter().map(Panel::non_finite_count).sum()
     }
 
+    /// A rough measure of the work of drawing the figure, in pixels' worth of lines: each
+    /// panel's frame and text, each line as thinned (two points per pixel column at most),
+    /// each envelope's column of vertical strokes. Only for ordering work (the costliest
+    /// figure first, so that figures drawn in parallel end together).
+    #[must_use]
+    pub fn work(&self) -> usize {
+        let (width, _) = self.pixel_size();
+        let width = width as usize;
+        let columns = if self.zoom.is_some() { 2 } else { 1 };
+        let series = self.panels.iter().flat_map(|p| &p.series);
+        let lines: usize = series
+            .map(|s| s.points.len().min(2 * width) + 3 * s.envelope.len().min(2 * width))
+            .sum();
+        4 * width + columns * (2 * width * self.panels.len()) + lines
+    }
+
     fn pixel_size(&self) -> (u32, u32) {
         let legend = if self.legend == LegendPlace::Top {
             70
@@ -485,11 +501,10 @@ pub fn raster(fig: &Figure) -> Result<Raster, PlotError> {
     check_drawable(fig, path)?;
     let (svg, frame) = svg_text(fig, path)?;
     let pixmap = rasterize(&svg, fig.pixel_size(), path)?;
-    let rgb = rgb(&pixmap);
     Ok(Raster {
         width: pixmap.width(),
         height: pixmap.height(),
-        rgb,
+        rgb: rgb(pixmap),
         plots: frame.plots,
         legend: frame.legend,
     })
@@ -578,22 +593,37 @@ fn rasterize(
 }
 
 /// The RGB bytes of a pixmap drawn on white (opaque: its premultiplied colours are the
-/// colours).
-fn rgb(pixmap: &resvg::tiny_skia::Pixmap) -> Vec<u8> {
-    pixmap
-        .pixels()
-        .iter()
-        .flat_map(|p| [p.red(), p.green(), p.blue()])
-        .collect()
+/// colours), packed in place in the pixmap's own buffer.
+fn rgb(pixmap: resvg::tiny_skia::Pixmap) -> Vec<u8> {
+    const RGB: u128 = 0xff_ffff;
+    let mut px = pixmap.take();
+    let n = px.len() / 4;
+    // Four pixels at a time: 16 bytes in, 12 out, always behind what is still to read.
+    for j in 0..n / 4 {
+        let mut quad = [0; 16];
+        quad.copy_from_slice(&px[16 * j..16 * j + 16]);
+        let v = u128::from_le_bytes(quad);
+        let packed = (v & RGB)
+            | ((v >> 8) & (RGB << 24))
+            | ((v >> 16) & (RGB << 48))
+            | ((v >> 24) & (RGB << 72));
+        px[12 * j..12 * j + 12].copy_from_slice(&packed.to_le_bytes()[..12]);
+    }
+    for i in n / 4 * 4..n {
+        px.copy_within(4 * i..4 * i + 3, 3 * i);
+    }
+    px.truncate(3 * n);
+    px
 }
 
 /// Writes the PNG of an SVG drawn by [`render_svg`]: 8-bit RGB (the figure is opaque, drawn
 /// on white), compressed with `png`'s fast deflate.
 fn render_png(fig: &Figure, svg: &str, path: &Path) -> Result<(), PlotError> {
     let pixmap = rasterize(svg, fig.pixel_size(), path)?;
-    let rgb = rgb(&pixmap);
+    let (width, height) = (pixmap.width(), pixmap.height());
+    let rgb = rgb(pixmap);
     let mut bytes = Vec::with_capacity(rgb.len() / 4);
-    let mut encoder = png::Encoder::new(&mut bytes, pixmap.width(), pixmap.height());
+    let mut encoder = png::Encoder::new(&mut bytes, width, height);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
     encoder.set_compression(png::Compression::Fast);

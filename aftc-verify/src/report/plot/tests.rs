@@ -277,3 +277,19 @@ fn stacked_groups_share_their_bins() {
     let tops: Vec<u64> = (0..5).map(|i| bars[0].counts[i]).collect();
     assert_eq!(bars[1].base, tops);
 }
+
+#[test]
+fn rgb_keeps_every_pixels_colour_and_drops_alpha() {
+    for (w, h) in [(1, 1), (5, 3), (4, 4), (7, 2)] {
+        let mut pixmap = resvg::tiny_skia::Pixmap::new(w, h).expect("pixmap");
+        for (i, b) in pixmap.data_mut().iter_mut().enumerate() {
+            *b = (i * 7 % 251) as u8;
+        }
+        let expected: Vec<u8> = pixmap
+            .data()
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        assert_eq!(super::rgb(pixmap), expected, "{w}×{h}");
+    }
+}
