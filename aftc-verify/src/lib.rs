@@ -15,6 +15,6 @@ pub mod report;
 pub mod sample;
 pub mod simulate;
 pub mod sos;
+pub mod stream;
 pub mod theorem;
-pub mod trace_file;
 pub mod verify;

@@ -5,7 +5,7 @@
 
 use crate::models::{Engine, model_for};
 use crate::report::plot::Figure;
-use crate::trace_file::written_while_running;
+use crate::stream::written_while_running;
 use aftc_core::sim::{Integrator, Run, Settings, Stop, StopKind, simulate};
 use aftc_core::spec::{OverrideError, Spec, Study};
 use rayon::prelude::*;
@@ -341,8 +341,11 @@ pub struct Outcome {
     pub report: RunReport,
     /// The run (trace, envelope and final state).
     pub run: Run,
-    /// Where its trace was written while it ran, if it was.
-    pub trace_file: Option<PathBuf>,
+    /// The directory its `trace.csv` and `envelope.csv` were written into while it ran,
+    /// if they were.
+    pub streamed_to: Option<PathBuf>,
+    /// Its trace by column, where the writer laid it out so while the run went on.
+    pub by_column: Option<crate::stream::ByColumn>,
 }
 
 /// The directory of variant `v`'s files under `dir`: `dir` itself when it is the study's
@@ -357,8 +360,8 @@ pub fn outcome_dir(dir: &Path, v: &Variant, alone: bool) -> PathBuf {
 }
 
 /// Runs every variant of `spec` in parallel; `progress(k, t)` reports variant `k` at `t`.
-/// With `out`, each variant's `trace.csv` is written into its [`outcome_dir`] under `out`
-/// while it runs.
+/// With `out`, each variant's `trace.csv` and `envelope.csv` are written into its
+/// [`outcome_dir`] under `out` while it runs.
 ///
 /// # Errors
 /// A message for a bad override, a run that cannot start or a trace that cannot be
@@ -384,16 +387,19 @@ pub fn run_variants(
                 v.sets.iter().map(|s| (s.name.clone(), s.value)).collect();
             let params = spec.param_table(mode, &sets).map_err(|e| e.to_string())?;
             let start = std::time::Instant::now();
-            let trace_file = out.map(|d| outcome_dir(d, v, alone).join("trace.csv"));
+            let streamed_to = out.map(|d| outcome_dir(d, v, alone));
             let run = |watch: &mut dyn aftc_core::sim::Watch| {
                 simulate(spec, model.as_ref(), &params.values, settings, watch)
             };
             let mut progress = |t| progress(k, t);
-            let run = match &trace_file {
-                Some(path) => written_while_running(path, &mut progress, run)?,
-                None => run(&mut progress),
-            }
-            .map_err(|e| format!("{}: {e}", v.label))?;
+            let (run, by_column) = match &streamed_to {
+                Some(dir) => {
+                    let (run, by_column) = written_while_running(dir, &mut progress, run)?;
+                    (run, Some(by_column))
+                }
+                None => (run(&mut progress), None),
+            };
+            let run = run.map_err(|e| format!("{}: {e}", v.label))?;
             let report = RunReport {
                 aftc_version: env!("CARGO_PKG_VERSION"),
                 command: command.clone(),
@@ -420,27 +426,27 @@ pub fn run_variants(
             Ok(Outcome {
                 report,
                 run,
-                trace_file,
+                streamed_to,
+                by_column,
             })
         })
         .collect()
 }
 
-/// Writes `trace.csv` (unless the run wrote it there as it ran), `envelope.csv` and
+/// Writes `trace.csv` and `envelope.csv` (unless the run wrote them there as it ran) and
 /// `summary.json` of an outcome into `dir` (created).
 ///
 /// # Errors
 /// I/O errors, with the path.
 pub fn write_outcome(o: &Outcome, dir: &Path) -> Result<(), String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("cannot create `{}`: {e}", dir.display()))?;
-    let trace = dir.join("trace.csv");
-    if o.trace_file.as_ref() != Some(&trace) {
-        write_file(&trace, |w| o.run.trace.write_csv(w))?;
+    if o.streamed_to.as_deref() != Some(dir) {
+        write_file(&dir.join("trace.csv"), |w| o.run.trace.write_csv(w))?;
+        let t = o.run.trace.column("t").unwrap_or_default();
+        write_file(&dir.join("envelope.csv"), |w| {
+            o.run.envelope.write_csv(&t, w)
+        })?;
     }
-    let t = o.run.trace.column("t").unwrap_or_default();
-    write_file(&dir.join("envelope.csv"), |w| {
-        o.run.envelope.write_csv(&t, w)
-    })?;
     let text = serde_json::to_string_pretty(&o.report).map_err(|e| e.to_string())?;
     write_file(&dir.join("summary.json"), |w| w.write_all(text.as_bytes()))
 }

@@ -226,8 +226,8 @@ impl Driver<'_, '_, '_, '_> {
         }
         self.obs.observe(t, x, &self.st.s, row);
         if row {
-            let trace = self.obs.trace();
-            self.watch.row(&trace.columns, trace.last_row());
+            let (trace, envelope) = self.obs.recorded();
+            self.watch.row(trace, envelope);
         }
         Ok(())
     }

@@ -247,16 +247,16 @@ pub enum SimError {
 /// What the caller sees of a run while it integrates: every trace row as it is recorded.
 ///
 /// Any `FnMut(f64)` is a watch that is told the time of each row (a progress bar);
-/// a watch that keeps the rows can write the trace while the run goes on.
+/// a watch that keeps the rows can write the outputs while the run goes on.
 pub trait Watch {
-    /// The run recorded a trace row: `row` holds `t` (seconds), then the values of the
-    /// trace's other `columns` (`columns[0]` is `t`).
-    fn row(&mut self, columns: &[String], row: &[f64]);
+    /// The run recorded a trace row and closed an envelope bin: the last row of `trace`
+    /// ([`Trace::last_row`]) and the last bin of `envelope` are new.
+    fn row(&mut self, trace: &Trace, envelope: &Envelope);
 }
 
 impl<F: FnMut(f64)> Watch for F {
-    fn row(&mut self, _: &[String], row: &[f64]) {
-        self(row[0]);
+    fn row(&mut self, trace: &Trace, _: &Envelope) {
+        self(trace.last_row()[0]);
     }
 }
 

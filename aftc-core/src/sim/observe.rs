@@ -193,21 +193,35 @@ impl Envelope {
     /// # Errors
     /// I/O errors of `w`.
     pub fn write_csv(&self, t: &[f64], w: &mut dyn Write) -> std::io::Result<()> {
+        let columns = self.csv_columns();
+        let mut data = Vec::with_capacity(t.len() * columns.len());
+        for k in 0..self.rows() {
+            self.csv_row(k, t.get(k).copied().unwrap_or(f64::NAN), &mut data);
+        }
+        write_table(w, &columns, &data)
+    }
+
+    /// The columns of [`Envelope::write_csv`]: `t`, then `{name}_min_{robot}` and
+    /// `{name}_max_{robot}` per column.
+    #[must_use]
+    pub fn csv_columns(&self) -> Vec<String> {
         let mut columns = vec!["t".to_string()];
-        let mut data = Vec::with_capacity(t.len() * (1 + 2 * self.columns.len()));
         for c in &self.columns {
             let (name, robot) = c.rsplit_once('_').unwrap_or((c, ""));
             columns.push(format!("{name}_min_{robot}"));
             columns.push(format!("{name}_max_{robot}"));
         }
-        let n = self.columns.len().max(1);
-        for (k, (lo, hi)) in self.lo.chunks(n).zip(self.hi.chunks(n)).enumerate() {
-            data.push(t.get(k).copied().unwrap_or(f64::NAN));
-            for (a, b) in lo.iter().zip(hi) {
-                data.extend([*a, *b]);
-            }
+        columns
+    }
+
+    /// Appends the row of bin `k` in [`Envelope::write_csv`] to `row`: `t` (seconds), then
+    /// each column's smallest and largest value.
+    pub fn csv_row(&self, k: usize, t: f64, row: &mut Vec<f64>) {
+        let n = self.columns.len();
+        row.push(t);
+        for (a, b) in self.lo[k * n..(k + 1) * n].iter().zip(&self.hi[k * n..]) {
+            row.extend([*a, *b]);
         }
-        write_table(w, &columns, &data)
     }
 }
 
@@ -405,10 +419,10 @@ impl<'a> Observer<'a> {
         }
     }
 
-    /// The trace so far.
+    /// The trace and the envelope so far.
     #[must_use]
-    pub fn trace(&self) -> &Trace {
-        &self.trace
+    pub fn recorded(&self) -> (&Trace, &Envelope) {
+        (&self.trace, &self.envelope)
     }
 
     /// The margins so far, per robot (domains, then bounds).
