@@ -310,8 +310,9 @@ where
     Ok(())
 }
 
-/// An envelope: a vertical stroke per pixel column; dashed or dotted envelopes leave out
-/// the columns of their gaps.
+/// An envelope: a vertical stroke per pixel column, drawn as the outline of the strokes'
+/// union (one filled shape per stretch of touching strokes, which rasterises far faster
+/// than a thousand strokes); dashed or dotted envelopes leave out the columns of their gaps.
 fn draw_envelope<'a, DB: DrawingBackend + 'a>(
     chart: &mut Chart<'a, DB>,
     s: &Series,
@@ -321,14 +322,66 @@ fn draw_envelope<'a, DB: DrawingBackend + 'a>(
 where
     DB::ErrorType: 'static,
 {
-    let style = s.colour.rgb().stroke_width(s.width);
+    let fill = s.colour.rgb().filled();
     let pattern = dash_pattern(s.style, s.width);
     let pixel = (view.y1 - view.y0) / height.max(1.0);
-    let strokes = envelope_columns(&s.envelope, view, pixel)
+    let strokes: Vec<(f64, f64, f64)> = envelope_columns(&s.envelope, view, pixel)
         .into_iter()
         .enumerate()
         .filter(|(c, _)| pattern.is_none_or(|(on, off)| (*c as f64) % (on + off) < on.max(1.0)))
-        .map(|(_, (x, lo, hi))| PathElement::new(vec![(x, lo), (x, hi)], style));
-    chart.draw_series(strokes)?;
+        .map(|(_, stroke)| stroke)
+        .collect();
+    let half = 0.5 * f64::from(s.width) * (view.x1 - view.x0) / view.columns.max(1) as f64;
+    let shapes = stroke_union(&strokes, half);
+    chart.draw_series(
+        shapes
+            .into_iter()
+            .map(|outline| Polygon::new(outline, fill)),
+    )?;
     Ok(())
+}
+
+/// The outlines of the union of vertical strokes `(x, low, high)` (sorted by `x`) that
+/// are `2·half` wide: one closed outline (top edge left to right, then the bottom edge back)
+/// per stretch of strokes that overlap or touch, where each stretch's intervals overlap
+/// their neighbours' (as [`envelope_columns`] makes them).
+pub(super) fn stroke_union(strokes: &[(f64, f64, f64)], half: f64) -> Vec<Vec<Point>> {
+    let mut edges: Vec<f64> = strokes
+        .iter()
+        .flat_map(|&(x, _, _)| [x - half, x + half])
+        .collect();
+    edges.sort_by(f64::total_cmp);
+    edges.dedup();
+    let (mut shapes, mut top, mut bottom) = (Vec::new(), Vec::new(), Vec::new());
+    let mut first = 0;
+    for span in edges.windows(2) {
+        let mid = 0.5 * (span[0] + span[1]);
+        while first < strokes.len() && strokes[first].0 + half < mid {
+            first += 1;
+        }
+        let over = strokes[first..]
+            .iter()
+            .take_while(|s| s.0 - half <= mid)
+            .fold(None, |acc: Option<(f64, f64)>, &(_, lo, hi)| {
+                Some(acc.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))))
+            });
+        match over {
+            Some((lo, hi)) => {
+                top.extend([(span[0], hi), (span[1], hi)]);
+                bottom.extend([(span[0], lo), (span[1], lo)]);
+            }
+            None => close_outline(&mut shapes, &mut top, &mut bottom),
+        }
+    }
+    close_outline(&mut shapes, &mut top, &mut bottom);
+    shapes
+}
+
+/// Ends the outline being built from its `top` and `bottom` edges, if there is one.
+fn close_outline(shapes: &mut Vec<Vec<Point>>, top: &mut Vec<Point>, bottom: &mut Vec<Point>) {
+    if !top.is_empty() {
+        let mut outline = std::mem::take(top);
+        outline.extend(bottom.drain(..).rev());
+        shapes.push(outline);
+    }
 }

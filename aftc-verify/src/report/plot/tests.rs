@@ -1,7 +1,9 @@
 //! Rendering: files, thinning and clipping, histograms, trajectories, odd figures, and that
 //! nothing is drawn outside the plotting areas.
 
-use super::lines::{clip_runs, envelope_columns, extent, min_max_columns, split_sharp_turns, thin};
+use super::lines::{
+    clip_runs, envelope_columns, extent, min_max_columns, split_sharp_turns, stroke_union, thin,
+};
 use super::*;
 
 fn temp_stem(name: &str) -> PathBuf {
@@ -245,6 +247,53 @@ fn an_envelope_keeps_every_bins_extremes_per_column_and_stays_connected() {
         flat.iter().all(|c| (c.2 - c.1 - 0.1).abs() < 1e-12),
         "a constant is drawn"
     );
+}
+
+/// Whether `p` is inside the closed outline `poly` (even–odd rule).
+fn inside(poly: &[(f64, f64)], (x, y): (f64, f64)) -> bool {
+    let mut inside = false;
+    for (k, &(x1, y1)) in poly.iter().enumerate() {
+        let (x0, y0) = poly[(k + poly.len() - 1) % poly.len()];
+        if (y0 > y) != (y1 > y) && x < x0 + (y - y0) * (x1 - x0) / (y1 - y0) {
+            inside = !inside;
+        }
+    }
+    inside
+}
+
+#[test]
+fn an_envelopes_outline_covers_exactly_its_strokes() {
+    let bins: Vec<(f64, f64, f64)> = (0..400)
+        .map(|k| {
+            let t = k as f64 * 0.025;
+            let chatter = if k % 7 == 0 { 2.5 } else { 0.0 };
+            (t, (3.0 * t).sin() - 0.2, (3.0 * t).sin() + 0.2 + chatter)
+        })
+        .collect();
+    let v = view((0.0, 10.0), (-2.0, 2.0), 80);
+    let dx = 10.0 / 80.0;
+    let mut strokes = envelope_columns(&bins, v, 0.0);
+    // A gap, as a dotted envelope leaves: two outlines.
+    strokes.retain(|s| !(4.0..5.0).contains(&s.0));
+    for width in [1.0, 2.0, 3.0] {
+        let half = 0.5 * width * dx;
+        let shapes = stroke_union(&strokes, half);
+        assert_eq!(shapes.len(), 2, "width {width}");
+        // Sample off the strokes' edges (their x are column centres, their edges at
+        // multiples of dx / 2) and off the intervals' ends.
+        for i in 0..1601 {
+            let x = -0.3 + 10.6 * (i as f64 + 0.37) / 1601.0;
+            for j in 0..97 {
+                let y = -2.1 + 4.2 * (j as f64 + 0.41) / 97.0;
+                let by_strokes = strokes
+                    .iter()
+                    .any(|&(sx, lo, hi)| (x - sx).abs() < half && lo < y && y < hi);
+                let by_outline = shapes.iter().any(|s| inside(s, (x, y)));
+                assert_eq!(by_outline, by_strokes, "width {width} at ({x}, {y})");
+            }
+        }
+    }
+    assert!(stroke_union(&[], 0.1).is_empty());
 }
 
 #[test]
