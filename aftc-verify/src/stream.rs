@@ -253,8 +253,8 @@ mod tests {
         std::fs::write(&blocker, b"a file, not a directory").unwrap();
         let dir = blocker.join("run");
         let e = written_while_running(&dir, &mut |_| {}, |w| paper_run(None, 0.5, w))
-            .err()
-            .expect("the directory cannot be created");
+            .map(|_| ())
+            .expect_err("the directory cannot be created");
         assert!(e.contains(&dir.display().to_string()), "{e}");
     }
 }
