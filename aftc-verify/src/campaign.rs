@@ -8,7 +8,7 @@
 //! (`--shard k/n`: runs `i` with `i mod n = k - 1`) whose reports merge into the report one
 //! machine gives.
 
-use crate::models::model_for;
+use crate::models::model_of;
 use aftc_core::program::Program;
 use aftc_core::rt::{Block, Model, SizeError};
 use aftc_core::sim::{FaultSource, Formation, Interrupt, Run, Settings, StopKind, simulate_with};
@@ -123,7 +123,7 @@ impl CampaignSettings {
     pub fn check(&self, spec: &Spec) -> Result<(), String> {
         self.check_ranges()?;
         crate::simulate::check_mode(spec, self.mode.as_deref())?;
-        draw_seed(spec, self, run_seed(self.seed, 0))
+        draw_seed(&Lowered::new(spec)?, self, run_seed(self.seed, 0))
             .map(|_| ())
             .map_err(|e| {
                 format!(
@@ -288,15 +288,15 @@ fn draw(
 }
 
 /// Whether draw `d` starts with every bound's relative margin at least `initial_margin`.
-fn admissible(spec: &Spec, s: &CampaignSettings, d: &Draw) -> bool {
+fn admissible(l: &Lowered<'_>, s: &CampaignSettings, d: &Draw) -> bool {
     let first = CampaignSettings {
         t_end: 1e-3,
         ..s.clone()
     };
     run_draw(
-        spec,
+        l,
         s.mode.as_deref(),
-        &run_settings(spec, &first, false),
+        &run_settings(l.spec, &first, false),
         d,
     )
     .is_ok_and(|r| {
@@ -409,29 +409,60 @@ pub fn run_settings(spec: &Spec, s: &CampaignSettings, trace: bool) -> Settings 
 /// # Errors
 /// A message naming what could not start.
 pub fn run_draw(
-    spec: &Spec,
+    l: &Lowered<'_>,
     mode: Option<&str>,
     settings: &Settings,
     d: &Draw,
 ) -> Result<Run, String> {
-    let (model, _) = model_for(spec).map_err(|e| e.to_string())?;
-    let prog = Program::new(spec).map_err(|e| e.to_string())?;
-    let params = spec.param_table(mode, &d.sets).map_err(|e| e.to_string())?;
+    let params = l
+        .spec
+        .param_table(mode, &d.sets)
+        .map_err(|e| e.to_string())?;
     let faults = DrawnFaults {
         windows: &d.windows,
-        model: model.as_ref(),
+        model: l.model.as_ref(),
     };
     simulate_with(
-        spec,
-        &prog,
-        model.as_ref(),
-        &Formation::from_spec(spec),
+        l.spec,
+        &l.prog,
+        l.model.as_ref(),
+        &l.formation,
         &params.values,
         &faults,
         settings,
         &mut |_| {},
     )
     .map_err(|e| e.to_string())
+}
+
+/// A spec lowered once for every run of a campaign: its program, the model that runs it,
+/// its formation and the healthy values of its fault channels.
+pub struct Lowered<'s> {
+    spec: &'s Spec,
+    prog: Program,
+    model: Box<dyn Model + Sync>,
+    formation: Formation,
+    healthy: Vec<f64>,
+}
+
+impl<'s> Lowered<'s> {
+    /// Lowers `spec`.
+    ///
+    /// # Errors
+    /// When the spec does not lower into a program, or its fault channels cannot be
+    /// evaluated.
+    pub fn new(spec: &'s Spec) -> Result<Lowered<'s>, String> {
+        let prog = Program::new(spec).map_err(|e| e.to_string())?;
+        let (model, _) = model_of(&prog);
+        let healthy = healthy(spec, model.as_ref())?;
+        Ok(Lowered {
+            spec,
+            prog,
+            model,
+            formation: Formation::from_spec(spec),
+            healthy,
+        })
+    }
 }
 
 /// The result of a run, summarised.
@@ -457,8 +488,7 @@ pub fn summarise(index: usize, seed: u64, run: &Run) -> RunResult {
 }
 
 /// The healthy channel values (regime 0 at t = 0) of the first follower.
-fn healthy(spec: &Spec) -> Result<Vec<f64>, String> {
-    let (model, _) = model_for(spec).map_err(|e| e.to_string())?;
+fn healthy(spec: &Spec, model: &dyn Model) -> Result<Vec<f64>, String> {
     let p = spec.param_table(None, &[]).map_err(|e| e.to_string())?;
     let mut out = vec![0.0; spec.faults.channels.len()];
     model
@@ -471,8 +501,8 @@ fn healthy(spec: &Spec) -> Result<Vec<f64>, String> {
 ///
 /// # Errors
 /// When the spec's fault channels cannot be evaluated, or no admissible pose is found.
-pub fn draw_seed(spec: &Spec, s: &CampaignSettings, seed: u64) -> Result<Draw, String> {
-    draw(spec, s, seed, &healthy(spec)?, &|d| admissible(spec, s, d))
+pub fn draw_seed(l: &Lowered<'_>, s: &CampaignSettings, seed: u64) -> Result<Draw, String> {
+    draw(l.spec, s, seed, &l.healthy, &|d| admissible(l, s, d))
 }
 
 /// A campaign's report (one machine, one shard, or merged shards).
@@ -510,20 +540,13 @@ impl Report {
 }
 
 /// One run of a campaign from its index; `None` when it was interrupted.
-fn one_run(
-    spec: &Spec,
-    s: &CampaignSettings,
-    h: &[f64],
-    i: usize,
-    stop: &Interrupt,
-) -> Option<RunResult> {
+fn one_run(l: &Lowered<'_>, s: &CampaignSettings, i: usize, stop: &Interrupt) -> Option<RunResult> {
     let seed = run_seed(s.seed, i);
     let settings = Settings {
         interrupt: stop.clone(),
-        ..run_settings(spec, s, false)
+        ..run_settings(l.spec, s, false)
     };
-    let run = draw(spec, s, seed, h, &|d| admissible(spec, s, d))
-        .and_then(|d| run_draw(spec, s.mode.as_deref(), &settings, &d));
+    let run = draw_seed(l, s, seed).and_then(|d| run_draw(l, s.mode.as_deref(), &settings, &d));
     match run {
         Ok(run)
             if run
@@ -560,7 +583,7 @@ pub fn run(
     progress: &(dyn Fn() + Sync),
     stop: &Interrupt,
 ) -> Result<Report, String> {
-    let h = healthy(spec)?;
+    let lowered = Lowered::new(spec)?;
     let mine: Vec<usize> = (0..s.runs).filter(|i| i % n == k - 1).collect();
     let runs: Vec<RunResult> = mine
         .par_iter()
@@ -568,7 +591,7 @@ pub fn run(
             if stop.is_raised() {
                 return None;
             }
-            let r = one_run(spec, s, &h, i, stop);
+            let r = one_run(&lowered, s, i, stop);
             progress();
             r
         })

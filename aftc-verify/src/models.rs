@@ -22,9 +22,15 @@ pub enum Engine {
 /// # Errors
 /// When the spec does not lower into a program.
 pub fn model_for(spec: &Spec) -> Result<(Box<dyn Model + Sync>, Engine), ProgramError> {
-    let prog = Program::new(spec)?;
+    Ok(model_of(&Program::new(spec)?))
+}
+
+/// The model of a spec's program `prog`: the generated code when it was compiled from this
+/// very program, the interpreter otherwise.
+#[must_use]
+pub fn model_of(prog: &Program) -> (Box<dyn Model + Sync>, Engine) {
     if prog.fingerprint() == li2023::FINGERPRINT {
-        return Ok((Box::new(li2023::Model), Engine::Generated));
+        return (Box::new(li2023::Model), Engine::Generated);
     }
-    Ok((Box::new(Interp::new(prog)), Engine::Interpreted))
+    (Box::new(Interp::new(prog.clone())), Engine::Interpreted)
 }

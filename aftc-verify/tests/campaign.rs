@@ -24,6 +24,7 @@ fn settings() -> CampaignSettings {
 #[test]
 fn shards_merge_into_the_whole_campaign_and_runs_replay_bit_for_bit() {
     let spec = Spec::default_spec().unwrap();
+    let lowered = campaign::Lowered::new(&spec).unwrap();
     let s = settings();
     let whole = campaign::run(&spec, &s, (1, 1), &|| {}, &Interrupt::default()).unwrap();
     assert_eq!(whole.runs.len(), 6);
@@ -44,11 +45,11 @@ fn shards_merge_into_the_whole_campaign_and_runs_replay_bit_for_bit() {
     );
 
     let chosen = &whole.runs[4];
-    let d = campaign::draw_seed(&spec, &s, chosen.seed).unwrap();
+    let d = campaign::draw_seed(&lowered, &s, chosen.seed).unwrap();
     let replayed = campaign::summarise(
         chosen.index,
         chosen.seed,
-        &campaign::run_draw(&spec, None, &campaign::run_settings(&spec, &s, true), &d).unwrap(),
+        &campaign::run_draw(&lowered, None, &campaign::run_settings(&spec, &s, true), &d).unwrap(),
     );
     assert_eq!(&replayed, chosen);
     assert_eq!(
@@ -60,9 +61,10 @@ fn shards_merge_into_the_whole_campaign_and_runs_replay_bit_for_bit() {
 #[test]
 fn drawn_schedules_respect_their_settings() {
     let spec = Spec::default_spec().unwrap();
+    let lowered = campaign::Lowered::new(&spec).unwrap();
     let s = settings();
     for i in 0..20 {
-        let d = campaign::draw_seed(&spec, &s, campaign::run_seed(s.seed, i)).unwrap();
+        let d = campaign::draw_seed(&lowered, &s, campaign::run_seed(s.seed, i)).unwrap();
         for w in d.windows.iter().flatten() {
             assert!(
                 w.to - w.from >= s.dwell - 1e-9 || w.to == s.t_end,
@@ -90,6 +92,7 @@ fn drawn_schedules_respect_their_settings() {
 #[test]
 fn a_campaign_runs_its_mode() {
     let spec = Spec::default_spec().unwrap();
+    let lowered = campaign::Lowered::new(&spec).unwrap();
     let s = CampaignSettings {
         runs: 1,
         t_end: 2.0,
@@ -97,9 +100,9 @@ fn a_campaign_runs_its_mode() {
         ..settings()
     };
     s.check(&spec).unwrap();
-    let d = campaign::draw_seed(&spec, &s, 7).unwrap();
+    let d = campaign::draw_seed(&lowered, &s, 7).unwrap();
     let run = |mode| {
-        let r = campaign::run_draw(&spec, mode, &campaign::run_settings(&spec, &s, true), &d);
+        let r = campaign::run_draw(&lowered, mode, &campaign::run_settings(&spec, &s, true), &d);
         let mut csv = Vec::new();
         r.unwrap().trace.write_csv(&mut csv).unwrap();
         csv
@@ -116,6 +119,7 @@ fn a_campaign_runs_its_mode() {
 #[test]
 fn a_campaign_runs_in_lanes() {
     let spec = Spec::default_spec().unwrap();
+    let lowered = campaign::Lowered::new(&spec).unwrap();
     let lanes = CampaignSettings {
         lanes: true,
         ..settings()
@@ -131,9 +135,9 @@ fn a_campaign_runs_in_lanes() {
         );
         assert!((mx - my).abs() < 1e-6, "run {}: {mx} vs {my}", x.index);
     }
-    let d = campaign::draw_seed(&spec, &lanes, campaign::run_seed(lanes.seed, 0)).unwrap();
+    let d = campaign::draw_seed(&lowered, &lanes, campaign::run_seed(lanes.seed, 0)).unwrap();
     let trace = |s: &CampaignSettings| {
-        let r = campaign::run_draw(&spec, None, &campaign::run_settings(&spec, s, true), &d);
+        let r = campaign::run_draw(&lowered, None, &campaign::run_settings(&spec, s, true), &d);
         r.unwrap().trace.data
     };
     assert_ne!(trace(&lanes), trace(&settings()));

@@ -66,12 +66,13 @@ pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miet
         .and_then(|()| check_mode(spec, s.mode.as_deref())))
     .unwrap_or_else(|e| checks::usage("simulate", e));
     let out = Staged::new(&a.out).map_err(err)?;
-    let d = campaign::draw_seed(spec, &s, seed).map_err(err)?;
+    let lowered = campaign::Lowered::new(spec).map_err(err)?;
+    let d = campaign::draw_seed(&lowered, &s, seed).map_err(err)?;
     let settings = Settings {
         interrupt: stop.clone(),
         ..campaign::run_settings(spec, &s, true)
     };
-    let run = campaign::run_draw(spec, s.mode.as_deref(), &settings, &d).map_err(err)?;
+    let run = campaign::run_draw(&lowered, s.mode.as_deref(), &settings, &d).map_err(err)?;
     let r = campaign::summarise(0, seed, &run);
     let json = serde_json::to_string_pretty(&serde_json::json!({ "result": &r, "draw": &d }))
         .map_err(err)?;
