@@ -343,16 +343,35 @@ where
 
 /// The outlines of the union of vertical strokes `(x, low, high)` (sorted by `x`) that
 /// are `2·half` wide: one closed outline (top edge left to right, then the bottom edge back)
-/// per stretch of strokes that overlap or touch, where each stretch's intervals overlap
-/// their neighbours' (as [`envelope_columns`] makes them).
+/// per stretch of strokes in which each stroke overlaps or touches the next, in `x` and in
+/// its interval.
 pub(super) fn stroke_union(strokes: &[(f64, f64, f64)], half: f64) -> Vec<Vec<Point>> {
+    let mut shapes = Vec::new();
+    let mut start = 0;
+    for k in 1..=strokes.len() {
+        let joined = strokes.get(k).is_some_and(|&(x, lo, hi)| {
+            let (px, plo, phi) = strokes[k - 1];
+            x - px <= 2.0 * half && lo <= phi && hi >= plo
+        });
+        if !joined {
+            stretch_outline(&strokes[start..k], half, &mut shapes);
+            start = k;
+        }
+    }
+    shapes
+}
+
+/// Adds the outline of a stretch of [`stroke_union`] to `shapes`: the union of the
+/// strokes over each span between two stroke edges is one interval (the strokes covering
+/// it are consecutive, and each overlaps the next).
+fn stretch_outline(strokes: &[(f64, f64, f64)], half: f64, shapes: &mut Vec<Vec<Point>>) {
     let mut edges: Vec<f64> = strokes
         .iter()
         .flat_map(|&(x, _, _)| [x - half, x + half])
         .collect();
     edges.sort_by(f64::total_cmp);
     edges.dedup();
-    let (mut shapes, mut top, mut bottom) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut top, mut bottom) = (Vec::new(), Vec::new());
     let mut first = 0;
     for span in edges.windows(2) {
         let mid = 0.5 * (span[0] + span[1]);
@@ -370,11 +389,10 @@ pub(super) fn stroke_union(strokes: &[(f64, f64, f64)], half: f64) -> Vec<Vec<Po
                 top.extend([(span[0], hi), (span[1], hi)]);
                 bottom.extend([(span[0], lo), (span[1], lo)]);
             }
-            None => close_outline(&mut shapes, &mut top, &mut bottom),
+            None => close_outline(shapes, &mut top, &mut bottom),
         }
     }
-    close_outline(&mut shapes, &mut top, &mut bottom);
-    shapes
+    close_outline(shapes, &mut top, &mut bottom);
 }
 
 /// Ends the outline being built from its `top` and `bottom` edges, if there is one.

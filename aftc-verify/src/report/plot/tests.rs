@@ -272,17 +272,48 @@ fn an_envelopes_outline_covers_exactly_its_strokes() {
         .collect();
     let v = view((0.0, 10.0), (-2.0, 2.0), 80);
     let dx = 10.0 / 80.0;
-    let mut strokes = envelope_columns(&bins, v, 0.0);
+    let mut dense = envelope_columns(&bins, v, 0.0);
     // A gap, as a dotted envelope leaves: two outlines.
-    strokes.retain(|s| !(4.0..5.0).contains(&s.0));
+    dense.retain(|s| !(4.0..5.0).contains(&s.0));
+    // Bins sparser than the pixel columns (a short run): every other column is empty, so
+    // neighbouring strokes only touch, and their intervals need not overlap.
+    let sparse = envelope_columns(&bins[..120], view((0.0, 3.0), (-2.0, 2.0), 240), 0.0);
+    assert!(sparse.len() < 130, "{} columns", sparse.len());
+    // Touching strokes whose intervals do not overlap: each is its own outline.
+    let apart: Vec<(f64, f64, f64)> = (0..40)
+        .map(|k| {
+            let y = if k % 2 == 0 { 0.0 } else { 1.5 };
+            (0.5 + 0.25 * f64::from(k), y, y + 1.0)
+        })
+        .collect();
+    let cases = [
+        (&dense, dx, Some(2)),
+        (&sparse, 3.0 / 240.0, None),
+        (&apart, 0.125, None),
+    ];
+    for (strokes, dx, pieces) in cases {
+        check_outline(strokes, dx, pieces);
+    }
+    assert!(stroke_union(&[], 0.1).is_empty());
+}
+
+/// Whether the outlines of `strokes` (centred on columns `dx` apart) at widths 1, 2 and 3
+/// columns cover exactly the strokes, in `pieces` outlines if given.
+fn check_outline(strokes: &[(f64, f64, f64)], dx: f64, pieces: Option<usize>) {
+    let (x0, x1) = (
+        strokes[0].0 - 2.0 * dx,
+        strokes[strokes.len() - 1].0 + 2.0 * dx,
+    );
     for width in [1.0, 2.0, 3.0] {
         let half = 0.5 * width * dx;
-        let shapes = stroke_union(&strokes, half);
-        assert_eq!(shapes.len(), 2, "width {width}");
+        let shapes = stroke_union(strokes, half);
+        if let Some(n) = pieces {
+            assert_eq!(shapes.len(), n, "width {width}");
+        }
         // Sample off the strokes' edges (their x are column centres, their edges at
         // multiples of dx / 2) and off the intervals' ends.
         for i in 0..1601 {
-            let x = -0.3 + 10.6 * (i as f64 + 0.37) / 1601.0;
+            let x = x0 + (x1 - x0) * (i as f64 + 0.37) / 1601.0;
             for j in 0..97 {
                 let y = -2.1 + 4.2 * (j as f64 + 0.41) / 97.0;
                 let by_strokes = strokes
@@ -293,7 +324,6 @@ fn an_envelopes_outline_covers_exactly_its_strokes() {
             }
         }
     }
-    assert!(stroke_union(&[], 0.1).is_empty());
 }
 
 #[test]
