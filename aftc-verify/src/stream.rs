@@ -84,7 +84,10 @@ impl Watch for Streaming<'_> {
         let row = trace.last_row();
         (self.progress)(row[0]);
         self.blocks[0].extend_from_slice(row);
-        envelope.csv_row(envelope.rows() - 1, row[0], &mut self.blocks[1]);
+        // An envelope of no signals has no rows (its file is its header alone).
+        if let Some(bin) = envelope.rows().checked_sub(1) {
+            envelope.csv_row(bin, row[0], &mut self.blocks[1]);
+        }
         if !self.headers_sent || self.blocks.iter().any(|b| b.len() >= BLOCK) {
             self.flush(trace, envelope);
         }
@@ -175,17 +178,16 @@ mod tests {
             .join(name)
     }
 
+    /// The paper's run in `mode`, with the spec's settings changed by `tweak`.
     fn paper_run(
         mode: Option<&str>,
-        t_end: f64,
+        tweak: fn(&mut Settings),
         watch: &mut dyn Watch,
     ) -> Result<Run, aftc_core::sim::SimError> {
         let spec = Spec::default_spec().unwrap();
         let params = spec.param_table(mode, &[]).unwrap();
-        let settings = Settings {
-            t_end,
-            ..Settings::from_spec(&spec)
-        };
+        let mut settings = Settings::from_spec(&spec);
+        tweak(&mut settings);
         simulate(
             &spec,
             &crate::models::li2023::Model,
@@ -195,14 +197,14 @@ mod tests {
         )
     }
 
-    /// Runs the paper's spec in `mode` to `t_end`, writing its files as it goes into
+    /// Runs the paper's spec in `mode` with `tweak`, writing its files as it goes into
     /// `name`; checks they are the finished run's, and gives the run and the times
     /// `progress` saw.
-    fn streamed(mode: Option<&str>, t_end: f64, name: &str) -> (Run, Vec<f64>) {
+    fn streamed(mode: Option<&str>, tweak: fn(&mut Settings), name: &str) -> (Run, Vec<f64>) {
         let dir = temp(name);
         let mut seen = Vec::new();
         let (run, by_column) = written_while_running(&dir, &mut |t| seen.push(t), |watch| {
-            paper_run(mode, t_end, watch)
+            paper_run(mode, tweak, watch)
         })
         .unwrap();
         let run = run.unwrap();
@@ -229,7 +231,7 @@ mod tests {
 
     #[test]
     fn files_of_many_blocks_are_the_finished_runs() {
-        let (run, seen) = streamed(None, 6.0, "many");
+        let (run, seen) = streamed(None, |s| s.t_end = 6.0, "many");
         let trace = run.trace.data.len();
         assert!(trace > 4 * BLOCK, "{trace} trace values");
         let envelope = run.envelope.rows() * run.envelope.csv_columns().len();
@@ -239,11 +241,21 @@ mod tests {
 
     #[test]
     fn a_run_that_stops_early_leaves_its_whole_files() {
-        let (run, _) = streamed(Some("traditional"), 20.0, "stopped");
+        let (run, _) = streamed(Some("traditional"), |s| s.t_end = 20.0, "stopped");
         assert!(
             run.stop.is_some(),
             "the baseline stops in the first fault window"
         );
+    }
+
+    #[test]
+    fn an_envelope_of_no_signals_is_its_header_alone() {
+        let tweak = |s: &mut Settings| {
+            s.t_end = 0.5;
+            s.envelope.clear();
+        };
+        let (run, _) = streamed(None, tweak, "no-envelope");
+        assert!(run.envelope.columns.is_empty());
     }
 
     #[test]
@@ -252,7 +264,7 @@ mod tests {
         std::fs::create_dir_all(blocker.parent().unwrap()).unwrap();
         std::fs::write(&blocker, b"a file, not a directory").unwrap();
         let dir = blocker.join("run");
-        let e = written_while_running(&dir, &mut |_| {}, |w| paper_run(None, 0.5, w))
+        let e = written_while_running(&dir, &mut |_| {}, |w| paper_run(None, |s| s.t_end = 0.5, w))
             .map(|_| ())
             .expect_err("the directory cannot be created");
         assert!(e.contains(&dir.display().to_string()), "{e}");
