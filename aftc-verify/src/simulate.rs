@@ -5,7 +5,7 @@
 
 use crate::models::{Engine, model_for};
 use crate::report::plot::Figure;
-use crate::stream::written_while_running;
+use crate::stream::{ByColumn, by_column as by_column_of, written_while_running};
 use aftc_core::sim::{Integrator, Run, Settings, Stop, StopKind, simulate};
 use aftc_core::spec::{OverrideError, Spec, Study};
 use rayon::prelude::*;
@@ -344,8 +344,9 @@ pub struct Outcome {
     /// The directory its `trace.csv` and `envelope.csv` were written into while it ran,
     /// if they were.
     pub streamed_to: Option<PathBuf>,
-    /// Its trace by column, where the writer laid it out so while the run went on.
-    pub by_column: Option<crate::stream::ByColumn>,
+    /// Its trace by column (laid out by the writer while the run went on, when it was
+    /// streamed).
+    pub by_column: ByColumn,
 }
 
 /// The directory of variant `v`'s files under `dir`: `dir` itself when it is the study's
@@ -400,6 +401,7 @@ pub fn run_variants(
                 None => (run(&mut progress), None),
             };
             let run = run.map_err(|e| format!("{}: {e}", v.label))?;
+            let by_column = by_column.unwrap_or_else(|| by_column_of(&run.trace));
             let report = RunReport {
                 aftc_version: env!("CARGO_PKG_VERSION"),
                 command: command.clone(),

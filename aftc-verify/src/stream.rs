@@ -129,6 +129,22 @@ pub fn written_while_running<E>(
     })
 }
 
+/// The trace of a finished run by column, as the writer lays it out while the run goes on.
+#[must_use]
+pub fn by_column(trace: &Trace) -> ByColumn {
+    let mut columns = ByColumn::new();
+    append_rows(&mut columns, trace.columns.len(), &trace.data);
+    columns
+}
+
+/// Appends whole rows (`width` values each) to a trace laid out by column.
+fn append_rows(columns: &mut ByColumn, width: usize, rows: &[f64]) {
+    columns.resize(width, Vec::new());
+    for row in rows.chunks_exact(width.max(1)) {
+        columns.iter_mut().zip(row).for_each(|(c, &v)| c.push(v));
+    }
+}
+
 /// The writer's side: creates the files in `dir` and writes what arrives until the run
 /// is done; gives the trace by column.
 fn write_pieces(dir: &Path, pieces: Receiver<Piece>) -> Result<ByColumn, String> {
@@ -143,10 +159,7 @@ fn write_pieces(dir: &Path, pieces: Receiver<Piece>) -> Result<ByColumn, String>
     let mut by_column = ByColumn::new();
     for piece in pieces {
         if let Piece::Rows(0, rows) = &piece {
-            by_column.resize(files[0].1, Vec::new());
-            for row in rows.chunks_exact(files[0].1.max(1)) {
-                by_column.iter_mut().zip(row).for_each(|(c, &v)| c.push(v));
-            }
+            append_rows(&mut by_column, files[0].1, rows);
         }
         let (i, written) = match piece {
             Piece::Header(i, columns) => {
@@ -208,6 +221,10 @@ mod tests {
         })
         .unwrap();
         let run = run.unwrap();
+        assert!(
+            by_column == super::by_column(&run.trace),
+            "{name}: by column"
+        );
         for (k, name) in run.trace.columns.iter().enumerate() {
             assert_eq!(
                 Some(&by_column[k]),

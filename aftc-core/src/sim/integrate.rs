@@ -221,11 +221,9 @@ impl Driver<'_, '_, '_, '_> {
         self.run.t = t;
         f(&mut self.st)?;
         let row = last || t >= self.next_out() - self.tol;
-        if row {
-            self.next_row = self.rows.after(t);
-        }
         self.obs.observe(t, x, &self.st.s, row);
         if row {
+            self.next_row = self.rows.after(t);
             let (trace, envelope) = self.obs.recorded();
             self.watch.row(trace, envelope);
         }

@@ -20,7 +20,6 @@ use crate::simulate::Outcome;
 use crate::stream::ByColumn;
 use aftc_core::sim::{Envelope, Trace};
 use aftc_core::spec::{FigureDef, Panels, Spec};
-use std::sync::OnceLock;
 
 /// One run of a study, as the figures see it.
 pub struct Labelled<'a> {
@@ -28,11 +27,8 @@ pub struct Labelled<'a> {
     pub label: String,
     /// Its trace.
     pub trace: &'a Trace,
-    /// The trace's columns, in the order of its `columns`, as the run's writer laid them
-    /// out.
-    by_column: Option<&'a ByColumn>,
-    /// Else each column, taken out of the rows when a figure first reads it.
-    lazily: Vec<OnceLock<Vec<f64>>>,
+    /// The trace's columns, in the order of its `columns`.
+    by_column: &'a ByColumn,
     /// The extremes of its fast signals between trace rows.
     pub envelope: &'a Envelope,
     /// When and why it stopped early (not counting an interruption).
@@ -66,14 +62,7 @@ impl<'a> Labelled<'a> {
         Labelled {
             label,
             trace: &o.run.trace,
-            by_column: o.by_column.as_ref(),
-            lazily: o
-                .run
-                .trace
-                .columns
-                .iter()
-                .map(|_| OnceLock::new())
-                .collect(),
+            by_column: &o.by_column,
             envelope: &o.run.envelope,
             stop,
         }
@@ -83,11 +72,7 @@ impl<'a> Labelled<'a> {
     #[must_use]
     pub fn column(&self, name: &str) -> Option<&[f64]> {
         let k = self.trace.columns.iter().position(|c| c == name)?;
-        if let Some(columns) = self.by_column {
-            return columns.get(k).map(Vec::as_slice);
-        }
-        let column = self.lazily[k].get_or_init(|| self.trace.column(name).unwrap_or_default());
-        Some(column)
+        self.by_column.get(k).map(Vec::as_slice)
     }
 }
 
