@@ -193,11 +193,15 @@ impl Scalar for Lanes {
     }
     #[inline]
     fn abs(self) -> Lanes {
-        per_lane(self, super::abs)
+        // `rt::abs` lane by lane: `−x` below 0, `x` for NaN, `x + 0` else (`−0` → `+0`).
+        let kept = self.is_nan().blend(self, self + Lanes::ZERO);
+        self.cmp_lt(Lanes::ZERO).blend(-self, kept)
     }
     #[inline]
     fn sign(self) -> Lanes {
-        per_lane(self, super::sign)
+        // `rt::sign` lane by lane: 1 above 0, −1 below, `x` else (±0, NaN).
+        let below = self.cmp_lt(Lanes::ZERO).blend(-Lanes::ONE, self);
+        self.cmp_gt(Lanes::ZERO).blend(Lanes::ONE, below)
     }
     #[inline]
     fn min(self, b: Lanes) -> Lanes {
@@ -254,6 +258,31 @@ mod tests {
                 (pick(|p| p.0), pick(|p| p.1))
             })
             .collect()
+    }
+
+    /// The edge values, a signalling NaN and the smallest subnormals, four at a time.
+    fn singles() -> Vec<[f64; LANES]> {
+        let signalling = f64::from_bits(0x7ff0_0000_0000_0001);
+        let mut all = EDGES.to_vec();
+        all.extend([signalling, -signalling, 5e-324, -5e-324]);
+        all.chunks(LANES)
+            .map(|c| std::array::from_fn(|i| c[i % c.len()]))
+            .collect()
+    }
+
+    #[test]
+    fn lane_abs_sign_give_the_bits_of_the_scalar_runtime() {
+        for x in singles() {
+            let (abs, sign) = (
+                Scalar::abs(Lanes::new(x)).to_array(),
+                Scalar::sign(Lanes::new(x)).to_array(),
+            );
+            for i in 0..LANES {
+                let want = (super::super::abs(x[i]), super::super::sign(x[i]));
+                let bits = |(a, s): (f64, f64)| (a.to_bits(), s.to_bits());
+                assert_eq!(bits((abs[i], sign[i])), bits(want), "{}", x[i]);
+            }
+        }
     }
 
     #[test]
