@@ -135,6 +135,32 @@ fn per_lane2(x: Lanes, y: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
     Lanes::new(core::array::from_fn(|k| f(a[k], b[k])))
 }
 
+/// `tanh x = x (1 + c₃x² + c₅x⁴ + … + c₁₃x¹²)`, to below an ulp for `|x| < 0.1`.
+#[inline]
+fn tanh_series(x: Lanes) -> Lanes {
+    let c = [
+        -1.0 / 3.0,
+        2.0 / 15.0,
+        -17.0 / 315.0,
+        62.0 / 2835.0,
+        -1382.0 / 155_925.0,
+        21844.0 / 6_081_075.0,
+    ];
+    let x2 = x * x;
+    let poly = c
+        .iter()
+        .rev()
+        .fold(Lanes::ZERO, |acc, &k| (acc + Lanes::splat(k)) * x2);
+    x + x * poly
+}
+
+/// `tanh x = (1 − e)/(1 + e)`, `e = e^(−2|x|)`, with the sign of `x` (for `|x| ≥ 0.1`).
+#[inline]
+fn tanh_large(x: Lanes) -> Lanes {
+    let e = wide::f64x4::exp(x.abs() * Lanes::splat(-2.0));
+    ((Lanes::ONE - e) / (Lanes::ONE + e)).copysign(x)
+}
+
 impl Scalar for Lanes {
     #[inline]
     fn sin(self) -> Lanes {
@@ -162,26 +188,13 @@ impl Scalar for Lanes {
     }
     #[inline]
     fn tanh(self) -> Lanes {
-        let a = self.abs();
-        // tanh x = x (1 + c₃x² + c₅x⁴ + … + c₁₃x¹²) to below an ulp for |x| < 0.1 …
-        let c = [
-            -1.0 / 3.0,
-            2.0 / 15.0,
-            -17.0 / 315.0,
-            62.0 / 2835.0,
-            -1382.0 / 155_925.0,
-            21844.0 / 6_081_075.0,
-        ];
-        let x2 = self * self;
-        let poly = c
-            .iter()
-            .rev()
-            .fold(Lanes::ZERO, |acc, &k| (acc + Lanes::splat(k)) * x2);
-        let series = self + self * poly;
-        // … and (1 − e)/(1 + e), e = e^(−2|x|), with the sign of x, above.
-        let e = wide::f64x4::exp(a * Lanes::splat(-2.0));
-        let large = ((Lanes::ONE - e) / (Lanes::ONE + e)).copysign(self);
-        a.cmp_lt(Lanes::splat(0.1)).blend(series, large)
+        // Each lane takes one of two forms; a form that no lane takes is not computed.
+        let small = self.abs().cmp_lt(Lanes::splat(0.1));
+        match small.move_mask() {
+            0 => tanh_large(self),
+            0b1111 => tanh_series(self),
+            _ => small.blend(tanh_series(self), tanh_large(self)),
+        }
     }
     #[inline]
     fn atan2(self, x: Lanes) -> Lanes {
@@ -281,6 +294,32 @@ mod tests {
                 let want = (super::super::abs(x[i]), super::super::sign(x[i]));
                 let bits = |(a, s): (f64, f64)| (a.to_bits(), s.to_bits());
                 assert_eq!(bits((abs[i], sign[i])), bits(want), "{}", x[i]);
+            }
+        }
+    }
+
+    /// A lane's `tanh` has the same bits whether its neighbours take the same form (series
+    /// below 0.1, exponential above) or the other one, and is within 2ε relative of glibc's.
+    #[test]
+    fn lane_tanh_of_a_lane_does_not_depend_on_its_neighbours() {
+        let xs = [
+            0.0, -0.0, 0.05, -0.099_999, 0.1, -0.1, 0.3, -2.5, 19.0, -40.0, 1e-8,
+        ];
+        for x in singles().into_iter().chain(
+            xs.chunks(LANES)
+                .map(|c| std::array::from_fn(|i| c[i % c.len()])),
+        ) {
+            let mixed = Scalar::tanh(Lanes::new(x)).to_array();
+            for i in 0..LANES {
+                let alone = Scalar::tanh(Lanes::splat(x[i])).to_array()[0];
+                assert_eq!(mixed[i].to_bits(), alone.to_bits(), "tanh {}", x[i]);
+                let (got, want) = (mixed[i], x[i].tanh());
+                let close = (got - want).abs() <= 2.0 * f64::EPSILON * want.abs();
+                assert!(
+                    x[i].is_nan() || close,
+                    "tanh {}: {got} against {want}",
+                    x[i]
+                );
             }
         }
     }

@@ -8,7 +8,7 @@
 
 use super::lanes::{Group, gather, lane_groups, scatter};
 use super::layout::Layout;
-use crate::rt::{Block, Kernel, Lanes, Model, SizeError};
+use crate::rt::{Block, Kernel, Lanes, Model, Scalar, SizeError};
 
 /// Who follows whom: robot numbers and, for each, the index of its leader (`None`: the
 /// reference robot). Leaders come before their followers.
@@ -246,19 +246,28 @@ pub struct Loop<'a> {
     pub(super) groups: Vec<Group>,
 }
 
-/// Whether every value of `v` is finite: `v·0` is 0 for a finite `v` and NaN otherwise, and
-/// four running sums of it need no branch per value.
-fn all_finite(v: &[f64]) -> bool {
-    let mut acc = [0.0f64; 4];
+/// `Σ v·0`: 0 when every value of `v` (every lane of it) is finite, NaN otherwise. Four
+/// running sums, so that there is no branch per value and no addition waits for the one
+/// before it.
+pub(super) fn zero_if_finite<S: Scalar>(v: &[S]) -> S {
+    let zero = S::from(0.0);
+    let mut acc = [zero; 4];
     let chunks = v.chunks_exact(4);
     let rest = chunks.remainder();
     for c in chunks {
-        for (a, x) in acc.iter_mut().zip(c) {
-            *a += x * 0.0;
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a = *a + x * zero;
         }
     }
-    let tail: f64 = rest.iter().map(|x| x * 0.0).sum();
-    acc.iter().sum::<f64>() + tail == 0.0
+    for (a, &x) in acc.iter_mut().zip(rest) {
+        *a = *a + x * zero;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// Whether every value of `v` is finite.
+fn all_finite(v: &[f64]) -> bool {
+    zero_if_finite(v) == 0.0
 }
 
 impl<'a> Loop<'a> {
@@ -646,6 +655,36 @@ mod tests {
         lp.init(0.0, &regimes, &mut x, &mut s).unwrap();
         lp.stage(0.5, &regimes, &x, &mut dx, &mut s).unwrap();
         dx.iter().map(|v| v.to_bits()).collect()
+    }
+
+    /// `zero_if_finite` is 0 for finite values (huge, subnormal, −0) and NaN as soon as one
+    /// value, at any position of a slice of any length, is NaN or ±∞; in lanes, one lane of
+    /// one value is enough.
+    #[test]
+    fn one_non_finite_value_anywhere_makes_the_sum_nan() {
+        let finite = [1e308, -1e308, 5e-324, -0.0, 0.0, 3.5, -7.25, 1e-300, 2.0];
+        for len in 0..=finite.len() {
+            let v = &finite[..len];
+            assert_eq!(zero_if_finite(v).to_bits(), 0.0f64.to_bits(), "{v:?}");
+            for at in 0..len {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    let mut w = v.to_vec();
+                    w[at] = bad;
+                    assert!(zero_if_finite(&w).is_nan(), "{w:?}");
+                    assert!(!all_finite(&w));
+                    for lane in 0..crate::rt::LANES {
+                        let mut l: Vec<Lanes> = v.iter().map(|&x| Lanes::splat(x)).collect();
+                        let mut one = [v[at]; crate::rt::LANES];
+                        one[lane] = bad;
+                        l[at] = Lanes::new(one);
+                        let sum = zero_if_finite(&l).to_array();
+                        assert!(
+                            sum[lane].is_nan() && sum.iter().filter(|x| x.is_nan()).count() == 1
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// Where the exports are plant states, followers read them from their leaders' states

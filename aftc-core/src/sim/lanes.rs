@@ -2,7 +2,7 @@
 //! out of lanes, and integrator stages that keep the formation's state in lanes from one
 //! stage to the next ([`Loop::lane_stage`]).
 
-use super::closed_loop::{Formation, Loop, Scratch, Stop};
+use super::closed_loop::{Formation, Loop, Scratch, Stop, zero_if_finite};
 use crate::rt::{Kernel, LANES, Lanes};
 
 /// Robots evaluated together: one, or up to [`LANES`] in lanes (of one rank, unless every
@@ -73,11 +73,10 @@ pub(super) fn lane_groups(f: &Formation, params: &[Vec<f64>], flat: bool) -> Vec
     groups
 }
 
-/// Whether every lane of every value of `v` is finite: `v·0` is 0 exactly then (as the
-/// scalar check of the outputs, four lanes at once).
+/// Whether every lane of every value of `v` is finite (the scalar check of the outputs,
+/// four lanes at once).
 fn lanes_finite(v: &[Lanes]) -> bool {
-    let sum = v.iter().fold(Lanes::ZERO, |a, &x| a + x * Lanes::ZERO);
-    sum.as_array_ref().iter().all(|&a| a == 0.0)
+    zero_if_finite(v).as_array_ref().iter().all(|&a| a == 0.0)
 }
 
 /// `dst[k]` = the `k`-th values of the four `rows`, lane `i` from `rows[i]`.
@@ -279,7 +278,7 @@ impl Loop<'_> {
 mod tests {
     use super::*;
     use crate::rt::SizeError;
-    use crate::sim::FaultSource;
+    use crate::sim::{FaultSource, StopKind};
 
     /// A fault source whose robot 3 (index 2) has given channels, the others the spec's
     /// regime 1.
@@ -348,6 +347,52 @@ mod tests {
             lp.from_lanes(&dxl, &mut back);
             assert_eq!(bits(&back), bits(&dx));
             assert_eq!(s.full, full);
+        }
+    }
+
+    /// A non-finite state, or non-finite outputs of finite states (an infinite parameter of
+    /// one robot), stop the full evaluation on the state in lanes as they stop the robots
+    /// evaluated one by one: the same time, robot, signal and value.
+    #[test]
+    fn non_finite_values_stop_the_lanes_where_they_stop_the_scalar_path() {
+        let p = crate::sim::Paper::new();
+        let faults = p.faults();
+        let amp = p
+            .spec
+            .params
+            .iter()
+            .position(|q| q.name == "F_amp")
+            .unwrap();
+        let healthy = Loop::new(&p.model, &p.layout, &p.formation, &p.params, &faults, false);
+        let n = healthy.robots() * p.layout.n_states();
+        let (mut x0, mut dx) = (vec![0.0; n], vec![0.0; n]);
+        let regimes = vec![1; healthy.robots()];
+        healthy
+            .init(0.0, &regimes, &mut x0, &mut healthy.scratch())
+            .unwrap();
+        let robot = 2;
+        let state = robot * p.layout.n_states() + 9;
+        for broken_param in [false, true] {
+            let (mut params, mut x) = (p.params.clone(), x0.clone());
+            if broken_param {
+                params[robot][amp] = f64::INFINITY;
+            } else {
+                x[state] = f64::NAN;
+            }
+            let lp = |lanes| Loop::new(&p.model, &p.layout, &p.formation, &params, &faults, lanes);
+            let (scalar, lanes) = (lp(false), lp(true));
+            let mut s = scalar.scratch();
+            let want = scalar.rhs(0.0, &regimes, &x, &mut dx, &mut s).unwrap_err();
+            assert!(matches!(want.kind, StopKind::NonFinite { .. }), "{want}");
+            assert_eq!(want.robot, p.formation.robots[robot]);
+            let m = lanes.lane_state_len().unwrap();
+            let (mut xl, mut dxl) = (vec![Lanes::ZERO; m], vec![Lanes::ZERO; m]);
+            lanes.to_lanes(&x, &mut xl);
+            let mut s = lanes.scratch();
+            let got = lanes
+                .lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut s)
+                .unwrap_err();
+            assert_eq!(format!("{got:?}"), format!("{want:?}"));
         }
     }
 
