@@ -230,3 +230,30 @@ fn the_reference_run_in_lanes_stays_close_to_the_scalar_run() {
         }
     }
 }
+
+/// A run whose robots take `wide`'s polynomials outside the domains they are accurate in
+/// (one robot's heading starts at 10⁹ rad, where `sin` and `cos` are not, and its group of
+/// lanes shares the step) is the scalar run in lanes, bit for bit, as the integrator takes
+/// those steps again on the scalar kernel; the same run from a heading of 1 rad is not.
+#[test]
+fn where_the_lanes_are_not_accurate_the_run_in_lanes_is_the_scalar_run() {
+    let s = Spec::default_spec().unwrap();
+    let at = s.params.iter().position(|p| p.name == "theta0").unwrap();
+    let scalar = Settings {
+        t_end: 0.5,
+        ..Settings::from_spec(&s)
+    };
+    let laned = Settings {
+        lanes: true,
+        ..scalar.clone()
+    };
+    for (theta0, same) in [(1e9, true), (1.0, false)] {
+        let mut p = s.param_table(None, &[]).unwrap().values;
+        p[1][at] = theta0;
+        let a = simulate(&s, &li2023::Model, &p, &scalar, &mut |_| {}).unwrap();
+        let b = simulate(&s, &li2023::Model, &p, &laned, &mut |_| {}).unwrap();
+        assert_eq!(format!("{:?}", a.stop), format!("{:?}", b.stop));
+        assert_eq!(a.trace.data.len(), b.trace.data.len());
+        assert_eq!(bits(&a.trace.data) == bits(&b.trace.data), same, "θ₀ = {theta0}");
+    }
+}

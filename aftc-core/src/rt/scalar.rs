@@ -4,15 +4,17 @@
 //! Both implement [`Scalar`]: the arithmetic operators and the runtime's elementary
 //! functions. On `f64` every method is the runtime function of the same name (`rt::sin`,
 //! …), so a kernel generic over `S: Scalar` computes the same bits as plain `f64` code. On
-//! [`Lanes`], `sqrt` and the arithmetic are IEEE-exact lane by lane; `exp`, `ln`, `sin`,
-//! `cos` and `atan2` are the vectorised polynomial approximations of the `wide` crate, and
-//! `tanh` is built on its `exp` (an odd series below |x| = 0.1): a few units in the last
-//! place from `libm`; `min`, `max` and `select` are comparisons and blends that give the
-//! bits of [`super::min`], [`super::max`] and [`super::select_index`] lane by lane; `abs`,
-//! `sign`, `tan` and `powf` (as [`super::pow`]) run the scalar runtime on each lane.
+//! [`Lanes`], `sqrt` and the arithmetic are IEEE-exact lane by lane; `exp`, `sin`, `cos`
+//! and `atan2` are the vectorised polynomials of the `wide` crate where those are accurate
+//! (`|x| < 708.39` for `exp`, `|x| ≤ 10⁸` for `sin` and `cos`: within 2ε of the scalar
+//! runtime) and NaN outside, which sends the simulator to the scalar kernel for those
+//! robots; `tanh` is built on that `exp` (an odd series below |x| = 0.1; within 4ε);
+//! `ln`, `abs`, `sign`, `tan` and `powf` (as [`super::pow`]) are the scalar runtime's on
+//! each lane, and `min`, `max` and `select` are comparisons and blends that give the bits
+//! of [`super::min`], [`super::max`] and [`super::select_index`] lane by lane.
 
 use core::ops::{Add, Div, Mul, Neg, Sub};
-use wide::{CmpGe, CmpGt, CmpLt};
+use wide::{CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// A number type generated kernels are generic over: `f64` or [`Lanes`].
 pub trait Scalar:
@@ -128,6 +130,23 @@ fn per_lane(x: Lanes, f: impl Fn(f64) -> f64) -> Lanes {
     Lanes::new(x.to_array().map(f))
 }
 
+/// `y` where `trusted` holds, NaN in the other lanes. `wide`'s polynomials are used only
+/// where they are accurate: outside that domain they give 0 for NaN, say, or lose every
+/// digit. The NaN makes the kernel's result non-finite, and the simulator then evaluates
+/// those robots with the scalar kernel instead (`sim::lanes`).
+#[inline]
+fn trusted_or_nan(trusted: Lanes, y: Lanes) -> Lanes {
+    trusted.blend(y, Lanes::splat(f64::NAN))
+}
+
+/// Where `wide`'s `exp` is accurate (2.2e-16 relative, measured): `|x| < 708.39`, its own
+/// range. Beyond it gives 0, for NaN too.
+const EXP_TRUSTED: f64 = 708.39;
+
+/// Where `wide`'s `sin_cos` is accurate (1.1e-16 absolute, measured): `|x| ≤ 10⁸`; its
+/// argument reduction loses digits beyond (2.4e-7 at 10⁹, nothing left at 10¹⁶).
+const SIN_COS_TRUSTED: f64 = 1e8;
+
 /// `f` applied to each pair of lanes.
 #[inline]
 fn per_lane2(x: Lanes, y: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
@@ -154,21 +173,27 @@ fn tanh_series(x: Lanes) -> Lanes {
     x + x * poly
 }
 
-/// `tanh x = (1 − e)/(1 + e)`, `e = e^(−2|x|)`, with the sign of `x` (for `|x| ≥ 0.1`).
+/// `tanh x = (1 − e)/(1 + e)`, `e = e^(−2|x|)`, with the sign of `x` (for `|x| ≥ 0.1`);
+/// `e` is taken at −708 at most (`exp`'s trusted range), where the quotient is 1 already.
 #[inline]
 fn tanh_large(x: Lanes) -> Lanes {
-    let e = wide::f64x4::exp(x.abs() * Lanes::splat(-2.0));
+    let e = Scalar::exp(Scalar::max(
+        x.abs() * Lanes::splat(-2.0),
+        Lanes::splat(-708.0),
+    ));
     ((Lanes::ONE - e) / (Lanes::ONE + e)).copysign(x)
 }
 
 impl Scalar for Lanes {
     #[inline]
     fn sin(self) -> Lanes {
-        self.sin_cos().0
+        let trusted = self.abs().cmp_le(Lanes::splat(SIN_COS_TRUSTED));
+        trusted_or_nan(trusted, self.sin_cos().0)
     }
     #[inline]
     fn cos(self) -> Lanes {
-        self.sin_cos().1
+        let trusted = self.abs().cmp_le(Lanes::splat(SIN_COS_TRUSTED));
+        trusted_or_nan(trusted, self.sin_cos().1)
     }
     #[inline]
     fn tan(self) -> Lanes {
@@ -176,11 +201,14 @@ impl Scalar for Lanes {
     }
     #[inline]
     fn exp(self) -> Lanes {
-        wide::f64x4::exp(self)
+        let trusted = self.abs().cmp_lt(Lanes::splat(EXP_TRUSTED)) & self.is_finite();
+        trusted_or_nan(trusted, wide::f64x4::exp(self))
     }
     #[inline]
     fn ln(self) -> Lanes {
-        wide::f64x4::ln(self)
+        // `wide`'s `ln` is 8e-14 off wherever the exponent is not 0 (a short ln 2) and NaN
+        // below about 1e-100: the scalar runtime serves every lane.
+        per_lane(self, super::ln)
     }
     #[inline]
     fn sqrt(self) -> Lanes {
@@ -299,7 +327,7 @@ mod tests {
     }
 
     /// A lane's `tanh` has the same bits whether its neighbours take the same form (series
-    /// below 0.1, exponential above) or the other one, and is within 2ε relative of glibc's.
+    /// below 0.1, exponential above) or the other one.
     #[test]
     fn lane_tanh_of_a_lane_does_not_depend_on_its_neighbours() {
         let xs = [
@@ -313,15 +341,161 @@ mod tests {
             for i in 0..LANES {
                 let alone = Scalar::tanh(Lanes::splat(x[i])).to_array()[0];
                 assert_eq!(mixed[i].to_bits(), alone.to_bits(), "tanh {}", x[i]);
-                let (got, want) = (mixed[i], x[i].tanh());
-                let close = (got - want).abs() <= 2.0 * f64::EPSILON * want.abs();
-                assert!(
-                    x[i].is_nan() || close,
-                    "tanh {}: {got} against {want}",
-                    x[i]
-                );
             }
         }
+    }
+
+    /// A lane function against the scalar runtime's: its name, both functions, where the
+    /// lane function is trusted, and `tol(want)`, the largest distance allowed between
+    /// finite results.
+    type Unary = (
+        &'static str,
+        fn(Lanes) -> Lanes,
+        fn(f64) -> f64,
+        fn(f64) -> bool,
+        fn(f64) -> f64,
+    );
+
+    /// `k·ε` relative to `want`, and to the smallest normal number for subnormal results.
+    fn rel(k: f64, want: f64) -> f64 {
+        k * f64::EPSILON * want.abs().max(f64::MIN_POSITIVE)
+    }
+
+    const UNARY: [Unary; 5] = [
+        (
+            "exp",
+            Scalar::exp,
+            super::super::exp,
+            |x| x.abs() < 708.39,
+            |w| rel(2.0, w),
+        ),
+        ("ln", Scalar::ln, super::super::ln, |_| true, |_| 0.0),
+        (
+            "sin",
+            Scalar::sin,
+            super::super::sin,
+            |x| x.abs() <= 1e8,
+            |_| 2.0 * f64::EPSILON,
+        ),
+        (
+            "cos",
+            Scalar::cos,
+            super::super::cos,
+            |x| x.abs() <= 1e8,
+            |_| 2.0 * f64::EPSILON,
+        ),
+        (
+            "tanh",
+            Scalar::tanh,
+            super::super::tanh,
+            |_| true,
+            |w| rel(4.0, w),
+        ),
+    ];
+
+    /// Whether lane result `got` stands for the scalar runtime's `want`: NaN where
+    /// `want` is NaN, or where the argument is outside the lane function's `trusted` domain (the
+    /// simulator then takes the scalar kernel's values), else the same infinity or within
+    /// `tol(want)`. Never a finite value where the scalar runtime's is not.
+    fn stands_for(got: f64, want: f64, trusted: bool, tol: fn(f64) -> f64) -> bool {
+        match (got.is_nan(), want.is_finite()) {
+            (true, _) => want.is_nan() || !trusted,
+            (false, true) => got.is_finite() && (got - want).abs() <= tol(want),
+            (false, false) => got.to_bits() == want.to_bits(),
+        }
+    }
+
+    /// Every unary function on the lanes `x`, and `atan2` on `x` and `x` rotated by a lane.
+    fn check_lanes(x: [f64; LANES]) -> Result<(), String> {
+        for (name, lanes, scalar, trusted, tol) in UNARY {
+            let got = lanes(Lanes::new(x)).to_array();
+            for i in 0..LANES {
+                let want = scalar(x[i]);
+                if !stands_for(got[i], want, trusted(x[i]), tol) {
+                    let (x, got) = (x[i], got[i]);
+                    return Err(format!("{name}({x:e}) = {got:e} in lanes, {want:e} in f64"));
+                }
+            }
+        }
+        let xs: [f64; LANES] = std::array::from_fn(|i| x[(i + 1) % LANES]);
+        let got = Scalar::atan2(Lanes::new(x), Lanes::new(xs)).to_array();
+        for i in 0..LANES {
+            let want = super::super::atan2(x[i], xs[i]);
+            if !stands_for(got[i], want, true, |w| rel(2.0, w)) {
+                let (y, x, got) = (x[i], xs[i], got[i]);
+                return Err(format!(
+                    "atan2({y:e}, {x:e}) = {got:e} in lanes, {want:e} in f64"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The edges of every function's domain and of `wide`'s trusted ranges.
+    fn domain_edges() -> Vec<f64> {
+        let mut v = EDGES.to_vec();
+        v.extend([
+            5e-324,
+            -5e-324,
+            1e-310,
+            2.2250738585072014e-308,
+            1e-300,
+            1e-100,
+            0.5,
+            2.0,
+            1e10,
+            1e300,
+            f64::MAX,
+            -f64::MAX,
+            707.9,
+            708.0,
+            708.39,
+            709.78,
+            709.79,
+            -708.0,
+            -708.39,
+            -720.0,
+            -745.0,
+            -745.2,
+            1e8,
+            1e8 + 1.0,
+            1e9,
+            -1e12,
+            1e16,
+            354.0,
+            0.1,
+            -0.1,
+            0.0999,
+            f64::from_bits(0x7ff0_0000_0000_0001),
+        ]);
+        v
+    }
+
+    /// The lane path's elementary functions stand for the scalar runtime's everywhere
+    /// (close to it where trusted, NaN where not): at the edges of their domains (NaN, ±∞,
+    /// ±0, subnormals, overflow and underflow, huge arguments of `sin` and `cos`) and on
+    /// every f64, whatever the other lanes hold.
+    #[test]
+    fn lane_elementary_functions_stand_for_the_scalar_runtime() {
+        let edges = domain_edges();
+        for (k, &x) in edges.iter().enumerate() {
+            let others = [
+                edges[(k + 7) % edges.len()],
+                1.0,
+                edges[(k + 3) % edges.len()],
+            ];
+            check_lanes([x, others[0], others[1], others[2]]).unwrap();
+            check_lanes([x; LANES]).unwrap();
+        }
+        let sweep = (0..20_000).map(|k| (-745.0 + 0.0745 * f64::from(k)).exp());
+        for x in sweep.collect::<Vec<_>>().chunks_exact(LANES) {
+            check_lanes(std::array::from_fn(|i| x[i])).unwrap();
+            check_lanes(std::array::from_fn(|i| -x[i].ln())).unwrap();
+        }
+        let any = proptest::array::uniform4(proptest::num::f64::ANY);
+        proptest::proptest!(proptest::prelude::ProptestConfig::with_cases(2000), |(x in any)| {
+            check_lanes(x).map_err(proptest::test_runner::TestCaseError::fail)?;
+        });
     }
 
     #[test]

@@ -442,9 +442,7 @@ impl<'a> Loop<'a> {
             Kernel::Full => out.len(),
         };
         let out = &mut out[..len];
-        self.model
-            .robot_lanes(kernel, &g.params, shared, own, state, out)
-            .map_err(|e| self.model_error(t, g.robots[0], e))?;
+        self.kernel_in_lanes(kernel, t, g, (&s.shared, shared), own, state, out)?;
         let dst = match kernel {
             Kernel::Rates => &mut s.out,
             Kernel::Full => &mut s.full,

@@ -2,6 +2,7 @@
 //! control, both holding each robot's fault regime over a step and restarting at switches.
 
 use super::closed_loop::{Loop, Scratch, Stop, StopKind};
+use super::lanes::lanes_finite;
 use super::observe::Observer;
 use super::{Integrator, Run, Settings, SimError, Watch};
 use crate::rt::{Lanes, Scalar};
@@ -266,7 +267,16 @@ impl Driver<'_, '_, '_, '_> {
                 None => rk4_step(x, &mut k, t, t1, &mut |t, x, dx| st.stage(t, x, dx))?,
                 Some([xl, kl @ ..]) => {
                     rk4_step(xl, kl, t, t1, &mut |t, x, dx| st.lane_stage(t, x, dx))?;
-                    lp.from_lanes(xl, x);
+                    if lanes_finite(xl) {
+                        lp.from_lanes(xl, x);
+                    } else {
+                        // A stage left the domain where the lanes are accurate (or the state
+                        // is no longer finite): the step again on the robots' rows, where a
+                        // group that is not finite takes the scalar kernel's values.
+                        lp.from_lanes(&kl[0], &mut k[0]);
+                        rk4_step(x, &mut k, t, t1, &mut |t, x, dx| st.stage(t, x, dx))?;
+                        lp.to_lanes(x, xl);
+                    }
                 }
             }
             self.run.steps += 1;

@@ -75,7 +75,7 @@ pub(super) fn lane_groups(f: &Formation, params: &[Vec<f64>], flat: bool) -> Vec
 
 /// Whether every lane of every value of `v` is finite (the scalar check of the outputs,
 /// four lanes at once).
-fn lanes_finite(v: &[Lanes]) -> bool {
+pub(super) fn lanes_finite(v: &[Lanes]) -> bool {
     zero_if_finite(v).as_array_ref().iter().all(|&a| a == 0.0)
 }
 
@@ -204,8 +204,11 @@ impl Loop<'_> {
     }
 
     /// Every group's `kernel` in lanes at `t` on the state in lanes `xl`, the rates into
-    /// `dxl`; the full kernel's outputs also into each robot's row of `s`, and whether they
-    /// are all finite (`true` for the rates-only kernel, which nothing checks).
+    /// `dxl`; the full kernel's outputs also into each robot's row of `s` (the scalar
+    /// kernel's where a lane is not finite: [`Loop::kernel_in_lanes`]), and whether they
+    /// are all finite (`true` for the rates-only kernel, unchecked: a rate that is not
+    /// finite makes the step's state not finite, and the integrator takes that step again
+    /// on the robots' rows).
     fn lane_eval(
         &self,
         kernel: Kernel,
@@ -225,19 +228,70 @@ impl Loop<'_> {
         };
         for (g, (x, dx)) in self.groups.iter().zip(xl.chunks(n).zip(dxl.chunks_mut(n))) {
             self.own_lanes(t, g, regimes, xl, &s.shared, &mut s.own, own)?;
-            self.model
-                .robot_lanes(kernel, &g.params, shared, own, x, out)
-                .map_err(|e| self.model_error(t, g.robots[0], e))?;
+            let all_finite = match kernel {
+                Kernel::Rates => self
+                    .model
+                    .robot_lanes(kernel, &g.params, shared, own, x, out)
+                    .map(|()| true)
+                    .map_err(|e| self.model_error(t, g.robots[0], e))?,
+                Kernel::Full => {
+                    self.kernel_in_lanes(kernel, t, g, (&s.shared, shared), own, x, out)?
+                }
+            };
             match kernel {
                 Kernel::Rates => dx.copy_from_slice(&out[..n]),
                 Kernel::Full => {
-                    finite &= lanes_finite(out);
+                    finite &= all_finite;
                     scatter(out, &g.robots, &mut s.full);
                     self.rates_of_full(s.n_ctrl_out, out, dx);
                 }
             }
         }
         Ok(finite)
+    }
+
+    /// Group `g`'s `kernel` in lanes into `out`, from the shared values (`f64`, and in
+    /// lanes), own inputs `own` and state `x` in lanes. Where an output is not finite in
+    /// some lane (a value that is not, or one of `wide`'s polynomials outside the domain it
+    /// is accurate in: [`crate::rt::Lanes`]), every lane is evaluated again by the scalar
+    /// kernel, whose outputs the lanes then hold: the lanes are the scalar path's values
+    /// there. Gives whether the outputs are all finite.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn kernel_in_lanes(
+        &self,
+        kernel: Kernel,
+        t: f64,
+        g: &Group,
+        (shared, shared_lanes): (&[f64], &[Lanes]),
+        own: &[Lanes],
+        x: &[Lanes],
+        out: &mut [Lanes],
+    ) -> Result<bool, Stop> {
+        self.model
+            .robot_lanes(kernel, &g.params, shared_lanes, own, x, out)
+            .map_err(|e| self.model_error(t, g.robots[0], e))?;
+        if lanes_finite(out) {
+            return Ok(true);
+        }
+        let lane =
+            |v: &[Lanes], i: usize| -> Vec<f64> { v.iter().map(|l| l.as_array_ref()[i]).collect() };
+        let mut row = vec![0.0; out.len()];
+        for (i, &r) in g.lane.iter().enumerate() {
+            self.model
+                .robot(
+                    kernel,
+                    &self.params[r],
+                    shared,
+                    &lane(own, i),
+                    &lane(x, i),
+                    &mut row,
+                )
+                .map_err(|e| self.model_error(t, r, e))?;
+            for (o, &v) in out.iter_mut().zip(&row) {
+                o.as_array_mut()[i] = v;
+            }
+        }
+        Ok(lanes_finite(out))
     }
 
     /// Group `g`'s own inputs in lanes at `t` with the formation's state in lanes `xl`: as
@@ -393,6 +447,54 @@ mod tests {
                 .lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut s)
                 .unwrap_err();
             assert_eq!(format!("{got:?}"), format!("{want:?}"));
+        }
+    }
+
+    /// Where a state takes one of `wide`'s polynomials outside the domain it is accurate
+    /// in (a heading of 10⁹ rad for `sin` and `cos`, a speed of 100 m/s for the fuzzy
+    /// basis' `exp`), the lanes hold the scalar path's values: the same bits in the
+    /// rates-only stages on the robots' rows and in the full evaluation; the unchecked
+    /// rates-only stage on the state in lanes is not finite there, so that the integrator
+    /// takes the step again on the rows.
+    #[test]
+    fn outside_wides_accurate_domains_the_lanes_are_the_scalar_path() {
+        let p = crate::sim::Paper::new();
+        let faults = p.faults();
+        let lp = |lanes| Loop::new(&p.model, &p.layout, &p.formation, &p.params, &faults, lanes);
+        let (scalar, lanes) = (lp(false), lp(true));
+        let ns = p.layout.n_states();
+        let n = scalar.robots() * ns;
+        let at = |name: &str| p.layout.state_names.iter().position(|s| s == name).unwrap();
+        let regimes = vec![1; scalar.robots()];
+        let mut x0 = vec![0.0; n];
+        scalar
+            .init(0.0, &regimes, &mut x0, &mut scalar.scratch())
+            .unwrap();
+        for (robot, state, value) in [(0, "theta", 1e9), (2, "v", 100.0)] {
+            let mut x = x0.clone();
+            x[robot * ns + at(state)] = value;
+            let (mut want, mut got, mut back) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+            let (mut ss, mut sl) = (scalar.scratch(), lanes.scratch());
+            let m = lanes.lane_state_len().unwrap();
+            let (mut xl, mut dxl) = (vec![Lanes::ZERO; m], vec![Lanes::ZERO; m]);
+            lanes.to_lanes(&x, &mut xl);
+            scalar.stage(0.0, &regimes, &x, &mut want, &mut ss).unwrap();
+            lanes.stage(0.0, &regimes, &x, &mut got, &mut sl).unwrap();
+            assert_eq!(bits(&got), bits(&want), "{state} = {value}: stage on rows");
+            lanes
+                .lane_stage(0.0, &regimes, &xl, &mut dxl, &mut sl)
+                .unwrap();
+            assert!(
+                !lanes_finite(&dxl),
+                "{state} = {value}: the unchecked stage"
+            );
+            let full = |s: &Scratch| s.full.iter().map(|r| bits(r)).collect::<Vec<_>>();
+            let rhs = scalar.rhs(0.0, &regimes, &x, &mut want, &mut ss);
+            let lane_rhs = lanes.lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut sl);
+            assert_eq!(format!("{lane_rhs:?}"), format!("{rhs:?}"));
+            lanes.from_lanes(&dxl, &mut back);
+            assert_eq!(bits(&back), bits(&want), "{state} = {value}: full in lanes");
+            assert_eq!(full(&sl), full(&ss), "{state} = {value}: outputs");
         }
     }
 
