@@ -254,6 +254,10 @@ fn where_the_lanes_are_not_accurate_the_run_in_lanes_is_the_scalar_run() {
         let b = simulate(&s, &li2023::Model, &p, &laned, &mut |_| {}).unwrap();
         assert_eq!(format!("{:?}", a.stop), format!("{:?}", b.stop));
         assert_eq!(a.trace.data.len(), b.trace.data.len());
-        assert_eq!(bits(&a.trace.data) == bits(&b.trace.data), same, "θ₀ = {theta0}");
+        assert_eq!(
+            bits(&a.trace.data) == bits(&b.trace.data),
+            same,
+            "θ₀ = {theta0}"
+        );
     }
 }

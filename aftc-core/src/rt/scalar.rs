@@ -130,6 +130,13 @@ fn per_lane(x: Lanes, f: impl Fn(f64) -> f64) -> Lanes {
     Lanes::new(x.to_array().map(f))
 }
 
+/// `f` applied to each pair of lanes.
+#[inline]
+fn per_lane2(x: Lanes, y: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
+    let (a, b) = (x.to_array(), y.to_array());
+    Lanes::new(core::array::from_fn(|k| f(a[k], b[k])))
+}
+
 /// `y` where `trusted` holds, NaN in the other lanes. `wide`'s polynomials are used only
 /// where they are accurate: outside that domain they give 0 for NaN, say, or lose every
 /// digit. The NaN makes the kernel's result non-finite, and the simulator then evaluates
@@ -146,13 +153,6 @@ const EXP_TRUSTED: f64 = 708.39;
 /// Where `wide`'s `sin_cos` is accurate (1.1e-16 absolute, measured): `|x| ≤ 10⁸`; its
 /// argument reduction loses digits beyond (2.4e-7 at 10⁹, nothing left at 10¹⁶).
 const SIN_COS_TRUSTED: f64 = 1e8;
-
-/// `f` applied to each pair of lanes.
-#[inline]
-fn per_lane2(x: Lanes, y: Lanes, f: impl Fn(f64, f64) -> f64) -> Lanes {
-    let (a, b) = (x.to_array(), y.to_array());
-    Lanes::new(core::array::from_fn(|k| f(a[k], b[k])))
-}
 
 /// `tanh x = x (1 + c₃x² + c₅x⁴ + … + c₁₃x¹²)`, to below an ulp for `|x| < 0.1`.
 #[inline]

@@ -163,7 +163,9 @@ impl Loop<'_> {
 
     /// [`Loop::stage`] on the formation's state in lanes ([`Loop::to_lanes`]; only when
     /// [`Loop::lane_state_len`] is `Some`): the same bits, lane by lane, as `stage` in
-    /// lanes, without moving the state in and out of lanes at every stage.
+    /// lanes, without moving the state in and out of lanes at every stage, and unchecked:
+    /// where a lane is not finite, `stage` holds the scalar kernel's values and this one
+    /// does not, so that the integrator takes such a step again on the robots' rows.
     ///
     /// # Errors
     /// [`Stop`] when the model rejects a slice.
