@@ -273,6 +273,11 @@ pub struct Steps {
     pub rejected: usize,
     /// Evaluations of the closed loop's derivative.
     pub evaluations: usize,
+    /// With lanes: evaluations of a group of robots done again by the scalar kernel, where
+    /// a lane was not finite (`sim::Run::scalar_fallbacks`).
+    pub scalar_fallbacks: usize,
+    /// With lanes: RK4 steps taken again on the robots' rows (`sim::Run::steps_retaken`).
+    pub steps_retaken: usize,
 }
 
 /// What one run reports in `summary.json`.
@@ -421,6 +426,8 @@ pub fn run_variants(
                     accepted: run.steps,
                     rejected: run.rejected,
                     evaluations: run.evals,
+                    scalar_fallbacks: run.scalar_fallbacks,
+                    steps_retaken: run.steps_retaken,
                 },
                 wall_seconds: start.elapsed().as_secs_f64(),
                 summary: run.summary.clone(),

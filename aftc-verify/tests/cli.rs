@@ -93,6 +93,8 @@ fn a_completed_run_exits_0_with_its_provenance_and_null_errors_after_a_transient
     assert_eq!(s["steps"]["accepted"], 1000);
     assert_eq!(s["steps"]["rejected"], 0);
     assert_eq!(s["steps"]["evaluations"], 4001);
+    assert_eq!(s["steps"]["scalar_fallbacks"], 0);
+    assert_eq!(s["steps"]["steps_retaken"], 0);
     assert_eq!(s["variant"]["label"], "eps=0.5, lam_vj1@3=0.25");
     assert_eq!(
         s["variant"]["sets"],
@@ -496,5 +498,30 @@ fn lanes_are_recorded_and_a_lane_campaign_replays_in_lanes() {
         let o = aftc(&args, &d);
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         assert_eq!(json(&d.join("run/summary.json"))["lanes"], lanes);
+    }
+}
+
+/// A run in lanes outside `wide`'s accurate domains (robot 2's heading starts at 10⁹ rad)
+/// says how often the scalar kernel stood in, on its line and in `summary.json`; the same
+/// run from an ordinary heading says nothing of it.
+#[test]
+fn a_run_in_lanes_says_where_the_scalar_kernel_stood_in() {
+    let d = scratch("fallbacks");
+    for (theta0, fell_back) in [("1e9", true), ("0.5", false)] {
+        let set = format!("theta0@2={theta0}");
+        let o = aftc(
+            &["simulate", "--lanes", "--t-end", "0.2", "--set", &set],
+            &d,
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let line = String::from_utf8_lossy(&o.stdout).into_owned() + &stderr(&o);
+        assert_eq!(line.contains("on the scalar kernel"), fell_back, "{line}");
+        let s = json(&d.join("out/summary.json"));
+        let (f, r) = (
+            &s["steps"]["scalar_fallbacks"],
+            &s["steps"]["steps_retaken"],
+        );
+        assert_eq!(f.as_u64().unwrap() > 0, fell_back, "{f}");
+        assert_eq!(r.as_u64().unwrap() > 0, fell_back, "{r}");
     }
 }

@@ -202,6 +202,8 @@ pub struct Scratch {
     pub(super) full: Vec<Vec<f64>>,
     /// Lane buffers: shared values, own inputs, state, outputs.
     pub(super) lanes: [Vec<Lanes>; 4],
+    /// Evaluations of a group in lanes done again by the scalar kernel, robot by robot.
+    pub(super) scalar_fallbacks: usize,
 }
 
 impl Scratch {
@@ -323,6 +325,7 @@ impl<'a> Loop<'a> {
                 lane(l.n_states()),
                 lane(nc + np),
             ],
+            scalar_fallbacks: 0,
         }
     }
 
@@ -442,7 +445,17 @@ impl<'a> Loop<'a> {
             Kernel::Full => out.len(),
         };
         let out = &mut out[..len];
-        self.kernel_in_lanes(kernel, t, g, (&s.shared, shared), own, state, out)?;
+        let fallbacks = &mut s.scalar_fallbacks;
+        self.kernel_in_lanes(
+            kernel,
+            t,
+            g,
+            (&s.shared, shared),
+            own,
+            state,
+            out,
+            fallbacks,
+        )?;
         let dst = match kernel {
             Kernel::Rates => &mut s.out,
             Kernel::Full => &mut s.full,

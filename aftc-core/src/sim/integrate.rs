@@ -128,6 +128,8 @@ pub fn run(
             steps: 0,
             rejected: 0,
             evals: 0,
+            scalar_fallbacks: 0,
+            steps_retaken: 0,
         },
     };
     d.next_break = d.break_after(0.0);
@@ -142,6 +144,7 @@ pub fn run(
     }
     run.x = x;
     run.evals = d.st.evals;
+    run.scalar_fallbacks = d.st.s.scalar_fallbacks;
     Ok(run)
 }
 
@@ -276,6 +279,7 @@ impl Driver<'_, '_, '_, '_> {
                         lp.from_lanes(&kl[0], &mut k[0]);
                         rk4_step(x, &mut k, t, t1, &mut |t, x, dx| st.stage(t, x, dx))?;
                         lp.to_lanes(x, xl);
+                        self.run.steps_retaken += 1;
                     }
                 }
             }

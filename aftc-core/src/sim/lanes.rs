@@ -237,7 +237,9 @@ impl Loop<'_> {
                     .map(|()| true)
                     .map_err(|e| self.model_error(t, g.robots[0], e))?,
                 Kernel::Full => {
-                    self.kernel_in_lanes(kernel, t, g, (&s.shared, shared), own, x, out)?
+                    let fallbacks = &mut s.scalar_fallbacks;
+                    let shared = (s.shared.as_slice(), shared.as_slice());
+                    self.kernel_in_lanes(kernel, t, g, shared, own, x, out, fallbacks)?
                 }
             };
             match kernel {
@@ -256,8 +258,8 @@ impl Loop<'_> {
     /// lanes), own inputs `own` and state `x` in lanes. Where an output is not finite in
     /// some lane (a value that is not, or one of `wide`'s polynomials outside the domain it
     /// is accurate in: [`crate::rt::Lanes`]), every lane is evaluated again by the scalar
-    /// kernel, whose outputs the lanes then hold: the lanes are the scalar path's values
-    /// there. Gives whether the outputs are all finite.
+    /// kernel, whose outputs the lanes then hold (counted in `fallbacks`): the lanes are
+    /// the scalar path's values there. Gives whether the outputs are all finite.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn kernel_in_lanes(
         &self,
@@ -268,6 +270,7 @@ impl Loop<'_> {
         own: &[Lanes],
         x: &[Lanes],
         out: &mut [Lanes],
+        fallbacks: &mut usize,
     ) -> Result<bool, Stop> {
         self.model
             .robot_lanes(kernel, &g.params, shared_lanes, own, x, out)
@@ -275,6 +278,7 @@ impl Loop<'_> {
         if lanes_finite(out) {
             return Ok(true);
         }
+        *fallbacks += 1;
         let lane =
             |v: &[Lanes], i: usize| -> Vec<f64> { v.iter().map(|l| l.as_array_ref()[i]).collect() };
         let mut row = vec![0.0; out.len()];

@@ -213,6 +213,13 @@ pub struct Run {
     pub rejected: usize,
     /// Evaluations of the closed loop's derivative.
     pub evals: usize,
+    /// Evaluations of a group of robots in lanes done again by the scalar kernel, robot by
+    /// robot, because a lane was not finite (`wide` outside its accurate domain, or a value
+    /// that is not finite at all); 0 without lanes.
+    pub scalar_fallbacks: usize,
+    /// RK4 steps in lanes taken again on the robots' rows, because the state in lanes came
+    /// out not finite.
+    pub steps_retaken: usize,
 }
 
 /// Errors found before a run starts.

@@ -96,12 +96,13 @@ fn write_study(
             |s| format!("STOPPED at {}", s.message),
         );
         say!(
-            "{} [{}] on {:?}: {end} ({:.2} s wall, {} steps)",
+            "{} [{}] on {:?}: {end} ({:.2} s wall, {} steps{})",
             r.spec.name,
             r.variant.label,
             r.engine,
             r.wall_seconds,
-            r.steps.accepted
+            r.steps.accepted,
+            fallback_note(&r.steps)
         );
         for line in constraint_lines(r) {
             say!("{line}");
@@ -199,4 +200,16 @@ pub fn paper_cmd(
     let dest = staged.commit().map_err(err)?;
     say!("  wrote {}", dest.display());
     Ok(end)
+}
+
+/// Where a run in lanes left `wide`'s accurate domains: how often the scalar kernel stood in
+/// (nothing when it never did).
+fn fallback_note(s: &aftc_verify::simulate::Steps) -> String {
+    match (s.scalar_fallbacks, s.steps_retaken) {
+        (0, 0) => String::new(),
+        (f, r) => format!(
+            "; a lane was not finite: {f} group evaluations on the scalar kernel, {r} steps \
+             taken again on it"
+        ),
+    }
 }
