@@ -154,6 +154,14 @@ const EXP_TRUSTED: f64 = 708.39;
 /// argument reduction loses digits beyond (2.4e-7 at 10⁹, nothing left at 10¹⁶).
 const SIN_COS_TRUSTED: f64 = 1e8;
 
+/// `wide`'s `sin_cos` of `x`, NaN in the lanes beyond [`SIN_COS_TRUSTED`].
+#[inline]
+fn trusted_sin_cos(x: Lanes) -> (Lanes, Lanes) {
+    let trusted = x.abs().cmp_le(Lanes::splat(SIN_COS_TRUSTED));
+    let (sin, cos) = x.sin_cos();
+    (trusted_or_nan(trusted, sin), trusted_or_nan(trusted, cos))
+}
+
 /// `tanh x = x (1 + c₃x² + c₅x⁴ + … + c₁₃x¹²)`, to below an ulp for `|x| < 0.1`.
 #[inline]
 fn tanh_series(x: Lanes) -> Lanes {
@@ -187,13 +195,11 @@ fn tanh_large(x: Lanes) -> Lanes {
 impl Scalar for Lanes {
     #[inline]
     fn sin(self) -> Lanes {
-        let trusted = self.abs().cmp_le(Lanes::splat(SIN_COS_TRUSTED));
-        trusted_or_nan(trusted, self.sin_cos().0)
+        trusted_sin_cos(self).0
     }
     #[inline]
     fn cos(self) -> Lanes {
-        let trusted = self.abs().cmp_le(Lanes::splat(SIN_COS_TRUSTED));
-        trusted_or_nan(trusted, self.sin_cos().1)
+        trusted_sin_cos(self).1
     }
     #[inline]
     fn tan(self) -> Lanes {

@@ -230,22 +230,17 @@ impl Loop<'_> {
         };
         for (g, (x, dx)) in self.groups.iter().zip(xl.chunks(n).zip(dxl.chunks_mut(n))) {
             self.own_lanes(t, g, regimes, xl, &s.shared, &mut s.own, own)?;
-            let all_finite = match kernel {
-                Kernel::Rates => self
-                    .model
-                    .robot_lanes(kernel, &g.params, shared, own, x, out)
-                    .map(|()| true)
-                    .map_err(|e| self.model_error(t, g.robots[0], e))?,
+            match kernel {
+                Kernel::Rates => {
+                    self.model
+                        .robot_lanes(kernel, &g.params, shared, own, x, out)
+                        .map_err(|e| self.model_error(t, g.robots[0], e))?;
+                    dx.copy_from_slice(&out[..n]);
+                }
                 Kernel::Full => {
                     let fallbacks = &mut s.scalar_fallbacks;
                     let shared = (s.shared.as_slice(), shared.as_slice());
-                    self.kernel_in_lanes(kernel, t, g, shared, own, x, out, fallbacks)?
-                }
-            };
-            match kernel {
-                Kernel::Rates => dx.copy_from_slice(&out[..n]),
-                Kernel::Full => {
-                    finite &= all_finite;
+                    finite &= self.kernel_in_lanes(kernel, t, g, shared, own, x, out, fallbacks)?;
                     scatter(out, &g.robots, &mut s.full);
                     self.rates_of_full(s.n_ctrl_out, out, dx);
                 }

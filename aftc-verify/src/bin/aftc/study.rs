@@ -209,7 +209,7 @@ fn fallback_note(s: &aftc_verify::simulate::Steps) -> String {
         (0, 0) => String::new(),
         (f, r) => format!(
             "; a lane was not finite: {f} group evaluations on the scalar kernel, {r} steps \
-             taken again on it"
+             taken again on the robots' rows"
         ),
     }
 }
