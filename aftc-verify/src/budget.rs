@@ -129,6 +129,19 @@ pub fn check_at(what: &str) -> Result<(), Exhausted> {
     }
 }
 
+/// Wall-clock seconds left of the active budget (0 once it has passed, `f64::INFINITY`
+/// outside any scope): the time limit of a solver call that cannot be interrupted from
+/// outside, such as clarabel's.
+pub fn seconds_left() -> f64 {
+    ACTIVE.with(|a| {
+        a.borrow().as_ref().map_or(f64::INFINITY, |a| {
+            a.deadline
+                .saturating_duration_since(Instant::now())
+                .as_secs_f64()
+        })
+    })
+}
+
 /// [`check_at`] for a step that needs no name.
 ///
 /// # Errors

@@ -312,7 +312,7 @@ fn product_sum<'a>(
         let factors =
             (0..n).flat_map(|i| [&tables[i].0[a[i] as usize], &tables[i].1[b[i] as usize]]);
         let product = factors.fold(Poly::one(n), |acc, f| acc.mul(f));
-        sum = sum.add(&product.scale(&coef));
+        sum.add_scaled_assign(&product, &coef);
     }
     sum
 }

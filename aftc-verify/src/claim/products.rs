@@ -140,11 +140,14 @@ fn solve(p: &Poly, polys: &[(Vec<usize>, Poly)], strict: bool) -> Option<Vec<f64
         tol_gap_abs: 1e-10,
         tol_gap_rel: 1e-10,
         tol_feas: 1e-10,
+        time_limit: crate::budget::seconds_left(),
         ..DefaultSettings::default()
     };
     let pm = CscMatrix::zeros((nv, nv));
     let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).ok()?;
     solver.solve();
+    // clarabel stops at the budget's time limit (`MaxTime`): that is the budget's end.
+    let _ = crate::budget::check_at("a conic solve (clarabel)");
     let solved = matches!(
         solver.solution.status,
         SolverStatus::Solved | SolverStatus::AlmostSolved
@@ -185,7 +188,7 @@ pub fn check(p: &Poly, facts: &[Fact], cert: &ProductCert, strict: bool) -> bool
         let Some(q) = product(facts, s, n) else {
             return false;
         };
-        acc = acc.add(&q.scale(c));
+        acc.add_scaled_assign(&q, c);
     }
     signs_ok && strict_ok && acc == *p
 }

@@ -33,16 +33,23 @@ pub(super) fn accumulate(terms: &mut BTreeMap<Vec<u32>, Rat>, key: Vec<u32>, v: 
 impl Poly {
     /// `self + c · other`.
     pub(crate) fn add_scaled(&self, other: &Poly, c: &Rat) -> Poly {
+        let mut out = self.clone();
+        out.add_scaled_assign(other, c);
+        out
+    }
+
+    /// `self += c · other`, in place: a sum of many terms costs each term's size, not the
+    /// sum's size again for every term.
+    pub(crate) fn add_scaled_assign(&mut self, other: &Poly, c: &Rat) {
         let n = self.n_vars.max(other.n_vars);
-        let mut terms: BTreeMap<Vec<u32>, Rat> = self
-            .terms
-            .iter()
-            .map(|(e, v)| (padded(e, n), v.clone()))
-            .collect();
-        for (e, v) in &other.terms {
-            accumulate(&mut terms, padded(e, n), c * v);
+        if n > self.n_vars {
+            let terms = std::mem::take(&mut self.terms);
+            self.terms = terms.into_iter().map(|(e, v)| (padded(&e, n), v)).collect();
+            self.n_vars = n;
         }
-        Poly { n_vars: n, terms }
+        for (e, v) in &other.terms {
+            accumulate(&mut self.terms, padded(e, n), c * v);
+        }
     }
 }
 
@@ -65,7 +72,8 @@ pub(super) fn mul(a: &Poly, b: &Poly) -> Poly {
     Poly { n_vars: n, terms }
 }
 
-/// `p(subs)`.
+/// `p(subs)`. A long substitution stops early (with a partial result) once the active
+/// budget's time has passed, as [`mul`] does.
 pub(super) fn substitute(p: &Poly, subs: &[Poly]) -> Result<Poly, PolyError> {
     if subs.len() != p.n_vars {
         return Err(PolyError::DimensionMismatch {
@@ -88,13 +96,16 @@ pub(super) fn substitute(p: &Poly, subs: &[Poly]) -> Result<Poly, PolyError> {
         })
         .collect();
     let mut acc = Poly::zero(n);
-    for (e, c) in &p.terms {
+    for (k, (e, c)) in p.terms.iter().enumerate() {
+        if k % 16 == 15 && crate::budget::check_at("a polynomial substitution").is_err() {
+            break;
+        }
         let term = e
             .iter()
             .enumerate()
             .filter(|(_, k)| **k > 0)
             .fold(one.clone(), |t, (i, &k)| t.mul(&powers[i][k as usize]));
-        acc = acc.add_scaled(&term, c);
+        acc.add_scaled_assign(&term, c);
     }
     Ok(acc)
 }

@@ -78,6 +78,8 @@ impl Program {
         let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, solver_settings(s))
             .map_err(|e| Inconclusive::SolverSetup(e.to_string()))?;
         solver.solve();
+        // clarabel stops at the budget's time limit (`MaxTime`): that is the budget's end.
+        let _ = crate::budget::check_at("a conic solve (clarabel)");
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
             status => Err(Inconclusive::SolverStatus(format!("{status:?}"))),
@@ -127,6 +129,36 @@ fn solver_settings(s: &CertifySettings) -> DefaultSettings<f64> {
         tol_gap_abs: s.tol,
         tol_gap_rel: s.tol,
         tol_feas: s.tol,
+        time_limit: crate::budget::seconds_left(),
         ..DefaultSettings::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::budget::{self, Budget};
+
+    /// `x · 1 = 1` with `x >= 0`.
+    fn one_variable() -> (Program, Poly) {
+        let mut prog = Program::default();
+        let x = prog.var();
+        prog.add_poly(x, &Poly::one(1), 1.0);
+        prog.cone(Cone::Nonneg, vec![vec![(x, 1.0)]]);
+        (prog, Poly::one(1))
+    }
+
+    #[test]
+    fn a_solve_ends_with_the_budget_and_says_so() {
+        let (prog, target) = one_variable();
+        let s = CertifySettings::default();
+        assert!(prog.solve(&target, &s).is_ok());
+        let spent = Budget {
+            seconds: 0.0,
+            memory_mb: 100.0,
+        };
+        let (solved, out) = budget::scope(spent, || prog.solve(&target, &s));
+        assert!(solved.is_err(), "{solved:?}");
+        assert!(out.unwrap().what.contains("conic solve"));
     }
 }
