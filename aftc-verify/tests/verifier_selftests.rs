@@ -341,3 +341,75 @@ fn points_of_linked_claims_satisfy_the_links() {
     let link = at("z1") + 0.5 * at("t").sin();
     assert!((at("x1") - link).abs() < 1e-12, "{:?}", c.point);
 }
+
+/// A plant `ẋ = eps − (3x − 1)²` (one state, a signal `e = 2x + 1`), with `claims`.
+fn plant_spec(eps: &str, claims: &str) -> Spec {
+    let text = format!(
+        r#"
+[meta]
+name = "rising"
+title = "a state that rises by eps at x = 1/3"
+source = "aftc-verify tests"
+
+[params]
+eps = "{eps}"
+x_0 = 0.5
+
+[plant.states]
+x = {{ init = "x_0", rate = "eps - (3*x - 1)^2 + u" }}
+
+[controller]
+measures = ["x"]
+
+[controller.signals]
+e = {{ body = "2*x + 1" }}
+
+[controller.outputs]
+u = {{ body = "0" }}
+{claims}"#
+    );
+    Spec::parse(&text, "rising.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Claims on `e = 2x + 1 > 0` whose time derivative `2ẋ` is in the claim, next to an `|X|`
+/// of the same `X`: written out, as a `let`, as a signal, inside and outside the `dot()`.
+const DOT_NEXT_TO_ABS: [(&str, &str); 7] = [
+    ("dot(abs(2*x + 1))", "0"),
+    ("dot(abs(e))", "0"),
+    ("dot(V)", "1e-60*abs(V)"),
+    ("dot(e)", "1e-60*abs(e)"),
+    ("dot(2*x + 1)", "1e-60*abs(2*x + 1)"),
+    ("abs(e)*dot(e)", "0"),
+    ("dot(e^2) + abs(e^2)", "abs(e^2)"),
+];
+
+/// Each claim of [`DOT_NEXT_TO_ABS`] over `x ∈ [0, 1]` with `eps`, verified.
+fn dot_next_to_abs(eps: &str) -> Vec<(String, Status)> {
+    DOT_NEXT_TO_ABS
+        .iter()
+        .map(|(lhs, rhs)| {
+            let claim = format!(
+                "[[claims]]\neq = \"d\"\nname = \"d\"\nlet = {{ V = \"(2*x + 1)^2\" }}\n\
+                 lhs = \"{lhs}\"\nrhs = \"{rhs}\"\ndomain = {{ t = \"[0, 1]\", x = \"[0, 1]\" }}\n"
+            );
+            let sp = plant_spec(eps, &claim);
+            let r = verify_claim(&sp, 0, &Settings::default());
+            (format!("{lhs} <= {rhs}"), r[0].verdict.status)
+        })
+        .collect()
+}
+
+/// The generalization of `|X|` (a fresh variable for `X`) is sound point by point only: it
+/// must leave what is inside a `dot()` alone, where `dot(w)` of a fresh `w` would be 0. With
+/// `ẋ = 1e-40 > 0` at `x = 1/3` (no f64 is there, so only a proof can decide) every claim is
+/// false; with `ẋ < 0` everywhere every claim is true and certified, so the family tells.
+#[test]
+fn time_derivatives_are_not_generalized_away() {
+    for (claim, status) in dot_next_to_abs("1e-40") {
+        let certified = matches!(status, Status::Certified | Status::CertifiedExcept);
+        assert!(!certified, "{claim} is false at x = 1/3 but {status:?}");
+    }
+    for (claim, status) in dot_next_to_abs("-1") {
+        assert_eq!(status, Status::Certified, "{claim} with ẋ < 0");
+    }
+}

@@ -80,7 +80,18 @@ fn collect(g: &mut Graph, id: Id, seen: &mut HashSet<Id>, out: &mut Vec<Obligati
             (None, Some(e)) if e > aftc_core::expr::Rat::from_integer(0.into()) => {
                 need(g, a, Need::Nonnegative)
             }
-            _ => need(g, a, Need::Positive),
+            (None, Some(_)) => need(g, a, Need::Positive),
+            // A real exponent that is no rational number (`pi`, a variable): `a^b` is
+            // defined where `a > 0`, and where `a = 0` with `b > 0` (`0^b = 0`).
+            (None, None) => match real_sign(g, b) {
+                Some(true) => need(g, a, Need::Nonnegative),
+                Some(false) => need(g, a, Need::Positive),
+                None => {
+                    need(g, a, Need::Nonnegative);
+                    let either = g.builtin(Builtin::Max, &[a, b]);
+                    need(g, either, Need::Positive);
+                }
+            },
         },
         Node::Call(Callee::Builtin(f), args) => match f {
             Builtin::Sqrt => need(g, args[0], Need::Nonnegative),
@@ -98,6 +109,23 @@ fn collect(g: &mut Graph, id: Id, seen: &mut HashSet<Id>, out: &mut Vec<Obligati
             _ => {}
         },
         _ => {}
+    }
+}
+
+/// Whether the constant `e` is positive (`Some(true)`) or not (`Some(false)`), from a
+/// rigorous enclosure of its value; `None` when `e` is not constant or its enclosure
+/// straddles 0.
+fn real_sign(g: &Graph, e: Id) -> Option<bool> {
+    if !g.is_constant(e) {
+        return None;
+    }
+    let v = super::tape::const_interval(g, e);
+    if v.lo() > 0.0 {
+        Some(true)
+    } else if v.hi() <= 0.0 {
+        Some(false)
+    } else {
+        None
     }
 }
 
@@ -137,6 +165,13 @@ mod tests {
             ["x - 1 != 0 (for (x^2 - 1)/(x - 1))"]
         );
         assert_eq!(texts("(x^0.5)^2"), ["x >= 0 (for x^0.5)"]);
+        // A real exponent: a zero base is fine where the exponent is positive.
+        assert_eq!(texts("x^pi"), ["x >= 0 (for x^pi)"]);
+        assert_eq!(texts("x^(-pi)"), ["x > 0 (for x^(-pi))"]);
+        assert_eq!(
+            texts("x^y"),
+            ["x >= 0 (for x^y)", "max(x, y) > 0 (for x^y)"]
+        );
         assert_eq!(
             texts("ln(y) + sqrt(y)"),
             ["y > 0 (for ln(y))", "y >= 0 (for sqrt(y))"]

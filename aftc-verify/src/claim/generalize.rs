@@ -9,7 +9,10 @@
 //!
 //! Sound whatever `X` is: the claim holds at every point once it holds for every value of
 //! `w`, since `w = X` is one of them. It must still be defined on its domain, which the
-//! verifier proves of the original claim.
+//! verifier proves of the original claim. That argument holds for operators that act point
+//! by point, and `dot()` does not: `dot(w)` of a fresh variable is 0, not `dot(X)`. So
+//! nothing inside a `dot(...)` is replaced (nor collected); putting `w = X` back restores
+//! the claim whichever occurrences were replaced.
 //!
 //! ```
 //! use aftc_core::expr::{lower::lower_str, Graph};
@@ -38,7 +41,7 @@ pub fn abs_arguments(g: &Graph, roots: &[Id], vars: &[Sym]) -> Vec<Id> {
     let mut seen = std::collections::HashSet::new();
     let mut stack = roots.to_vec();
     while let Some(n) = stack.pop() {
-        if !seen.insert(n) {
+        if !seen.insert(n) || is_dot(g, n) {
             continue;
         }
         if let Node::Call(Callee::Builtin(Builtin::Abs), args) = g.node(n) {
@@ -53,9 +56,19 @@ pub fn abs_arguments(g: &Graph, roots: &[Id], vars: &[Sym]) -> Vec<Id> {
     out
 }
 
-/// `e` with every occurrence of each `from[k]` replaced by `to[k]` (outermost first).
+/// Whether `n` is a `dot(...)`, the time derivative along the closed loop (not a function
+/// of its argument's value at the point).
+fn is_dot(g: &Graph, n: Id) -> bool {
+    matches!(g.node(n), Node::Call(Callee::User(f), _) if g.function(*f).name == aftc_core::spec::DOT)
+}
+
+/// `e` with every occurrence of each `from[k]` replaced by `to[k]` (outermost first), but
+/// for those inside a `dot(...)`, which stay as they are.
 pub fn replace(g: &mut Graph, e: Id, from: &[Id], to: &[Id]) -> Id {
     fn go(g: &mut Graph, e: Id, map: &HashMap<Id, Id>, memo: &mut HashMap<Id, Id>) -> Id {
+        if is_dot(g, e) {
+            return e;
+        }
         if let Some(&r) = map.get(&e).or_else(|| memo.get(&e)) {
             return r;
         }
