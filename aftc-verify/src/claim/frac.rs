@@ -473,7 +473,10 @@ impl<'g> Algebra<'g> {
             return p;
         }
         let terms = p.terms().map(|(e, c)| {
+            // `p` may predate the atoms named since (`|x|` for `x·sign(x)`): their
+            // exponents are 0.
             let mut e = e.to_vec();
+            e.resize(self.n.max(e.len()), 0);
             for &(s, a, x) in &self.sign_abs {
                 let k = e[s].min(e[x]);
                 (e[s], e[x], e[a]) = (e[s] - k, e[x] - k, e[a] + k);

@@ -271,6 +271,10 @@ class Evaluator:
             return a ** int(b)
         if a < 0:
             raise Undefined("a negative number to a non-integer power")
+        if a == 0:
+            if b <= 0:
+                raise Undefined("0 to a non-positive non-integer power")
+            return a
         if self.exact:
             if b.denominator == 2:
                 return exact_fn("sqrt", [a]) ** b.numerator
