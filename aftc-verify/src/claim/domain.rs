@@ -80,6 +80,19 @@ pub enum DomainError {
     /// An end is not a number or an expression of domain variables.
     #[error(transparent)]
     Compile(#[from] CompileError),
+    /// The interval holds real numbers but no f64 (`[1 + 1e-17, 1 + 2e-17]`), which the
+    /// verifier's samples and boxes need.
+    #[error(
+        "the interval of `{name}` holds no f64 number: its ends round inward to [{lo:e}, {hi:e}]; widen it or rescale the variable"
+    )]
+    NoFloat {
+        /// The variable.
+        name: String,
+        /// Its lower end rounded up, as f64.
+        lo: f64,
+        /// Its upper end rounded down, as f64.
+        hi: f64,
+    },
     /// A side is empty.
     #[error("the interval of `{name}` is empty: [{lo}, {hi}]")]
     Empty {
@@ -437,7 +450,14 @@ fn direct(g: &Graph, v: &Var) -> Result<(Coord, Ends), DomainError> {
         || elo < ehi
         || (elo == ehi && !v.lo_open && !v.hi_open);
     let wrong_way = lo_inf == Some(true) || hi_inf == Some(false);
-    if !nonempty || wrong_way || lo > hi {
+    if nonempty && !wrong_way && lo > hi {
+        return Err(DomainError::NoFloat {
+            name: v.name.clone(),
+            lo,
+            hi,
+        });
+    }
+    if !nonempty || wrong_way {
         return Err(DomainError::Empty {
             name: v.name.clone(),
             lo: lo_iv.lo(),
@@ -667,5 +687,22 @@ mod tests {
             Domain::new(&mut g, cyclic, &[]),
             Err(DomainError::Cycle(_))
         ));
+    }
+
+    #[test]
+    fn an_interval_without_f64_numbers_is_told_from_an_empty_one() {
+        use aftc_core::expr::lower::lower_str;
+        let mut g = Graph::new();
+        let var = |g: &mut Graph, lo: &str, hi: &str, lo_open: bool| {
+            let (l, h) = (lower_str(g, lo).unwrap(), lower_str(g, hi).unwrap());
+            let x = g.sym("x");
+            Domain::new(g, vec![(x, "x".into(), l, h, lo_open, false)], &[])
+        };
+        let tiny = var(&mut g, "1 + 1e-17", "1 + 2e-17", false);
+        assert!(matches!(tiny, Err(DomainError::NoFloat { .. })), "{tiny:?}");
+        let empty = var(&mut g, "1", "1", true);
+        assert!(matches!(empty, Err(DomainError::Empty { .. })), "{empty:?}");
+        let point = var(&mut g, "1", "1", false);
+        assert!(point.is_ok(), "{point:?}");
     }
 }
