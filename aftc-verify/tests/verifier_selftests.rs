@@ -413,3 +413,24 @@ fn time_derivatives_are_not_generalized_away() {
         assert_eq!(status, Status::Certified, "{claim} with ẋ < 0");
     }
 }
+
+/// A `with` whose values lead back to a name they replace (here through the signal `e`)
+/// cannot be substituted to an end: the claim is refused, naming it, where an acyclic
+/// `with` over the same names is derived.
+#[test]
+fn a_cyclic_with_is_refused() {
+    let reason = |with: &str| {
+        let claim = format!(
+            "[[claims]]\neq = \"w\"\nname = \"w\"\nlhs = \"dot(x)\"\nrhs = \"1\"\n\
+             with = {with}\ndomain = {{ t = \"[0, 1]\", x = \"[0, 1]\" }}\n"
+        );
+        let r = verify_claim(&plant_spec("1", &claim), 0, &Settings::default());
+        r[0].verdict.reason.clone().unwrap_or_default()
+    };
+    for cyclic in [r#"{ u = "e", e = "u + 1" }"#, r#"{ u = "u + 1" }"#] {
+        let why = reason(cyclic);
+        assert!(why.contains("`with` does not end"), "{cyclic}: {why}");
+    }
+    let why = reason(r#"{ u = "e", e = "x + 1" }"#);
+    assert!(!why.contains("does not end"), "{why}");
+}

@@ -184,6 +184,46 @@ impl Model {
         g.simplify(e)
     }
 
+    /// A `with` name whose value leads back to it, through other `with` entries and the
+    /// spec's definitions (`with = { u = "p", q = "u" }` with the signal `p = q + 1`): its
+    /// substitutions cannot end, and which of them wins would be arbitrary.
+    pub fn with_cycle(&self, g: &Graph) -> Option<Sym> {
+        let mut keys: Vec<Sym> = self.with.keys().copied().collect();
+        keys.sort_by_key(|&s| g.name(s).to_string());
+        keys.into_iter().find(|&k| {
+            let mut reached = HashSet::new();
+            let mut todo = vec![k];
+            while let Some(j) = todo.pop() {
+                for n in self.with_names_in(g, self.with[&j]) {
+                    if n == k {
+                        return true;
+                    }
+                    if reached.insert(n) {
+                        todo.push(n);
+                    }
+                }
+            }
+            false
+        })
+    }
+
+    /// The `with` names that `e` reads, directly or through the definitions it inlines (a
+    /// `with` name is not inlined: its `with` value stands for it).
+    fn with_names_in(&self, g: &Graph, e: Id) -> HashSet<Sym> {
+        let (mut out, mut seen) = (HashSet::new(), HashSet::new());
+        let mut todo = vec![e];
+        while let Some(e) = todo.pop() {
+            for s in free_symbols(g, &[e]) {
+                if self.with.contains_key(&s) {
+                    out.insert(s);
+                } else if let Some(&body) = self.defs.get(&s).filter(|_| seen.insert(s)) {
+                    todo.push(body);
+                }
+            }
+        }
+        out
+    }
+
     /// `e` with every `dot(x)` replaced by the total derivative of `x`.
     fn dots(&self, g: &mut Graph, e: Id, memo: &mut HashMap<Id, Id>) -> Id {
         if let Some(&r) = memo.get(&e) {

@@ -234,6 +234,12 @@ impl Problem {
             .map(|(p, &v)| (p.sym, v))
             .collect();
         let mut model = derive::Model::new(&mut g, spec, claim, &dom, &exact_params);
+        if let Some(s) = model.with_cycle(&g) {
+            return Err(format!(
+                "`with` does not end: the value of `{}` leads back to it (through `with` and the spec's definitions)",
+                g.name(s)
+            ));
+        }
         let is_param = |s: Sym| spec.params.iter().any(|p| p.sym == s);
         let elims = match variant {
             Variant::Linked => model.eliminate(&mut g, &dom, &is_param)?,
