@@ -9,8 +9,9 @@
 
 use super::sign::Fact;
 use crate::poly::{Poly, Rat, exact};
+use crate::sos::solve_in_budget;
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{DefaultSettings, SolverStatus, SupportedConeT};
 use num_traits::Signed;
 use std::collections::BTreeMap;
 
@@ -140,14 +141,10 @@ fn solve(p: &Poly, polys: &[(Vec<usize>, Poly)], strict: bool) -> Option<Vec<f64
         tol_gap_abs: 1e-10,
         tol_gap_rel: 1e-10,
         tol_feas: 1e-10,
-        time_limit: crate::budget::seconds_left(),
         ..DefaultSettings::default()
     };
     let pm = CscMatrix::zeros((nv, nv));
-    let mut solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).ok()?;
-    solver.solve();
-    // clarabel stops at the budget's time limit (`MaxTime`): that is the budget's end.
-    let _ = crate::budget::check_at("a conic solve (clarabel)");
+    let solver = solve_in_budget(&pm, &q, &a, &b, &cones, settings).ok()?;
     let solved = matches!(
         solver.solution.status,
         SolverStatus::Solved | SolverStatus::AlmostSolved

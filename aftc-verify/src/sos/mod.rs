@@ -25,6 +25,8 @@ mod gram;
 mod handelman;
 mod program;
 
+pub(crate) use program::solve_in_budget;
+
 pub use cert::{
     BernsteinPatch, CertBody, Certificate, GramBlock, GramCone, HandelmanTerm, UnitDomain, UnitMap,
 };

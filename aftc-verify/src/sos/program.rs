@@ -3,7 +3,9 @@
 use super::{CertifySettings, Inconclusive};
 use crate::poly::Poly;
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettings, DefaultSolver, IPSolver, SolverError, SolverStatus, SupportedConeT,
+};
 use std::collections::{BTreeMap, BTreeSet};
 
 /// A linear form `Σ c_j x_j` in the decision variables.
@@ -75,11 +77,8 @@ impl Program {
             q[j] += c;
         }
         let p = CscMatrix::zeros((self.n, self.n));
-        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, solver_settings(s))
+        let solver = solve_in_budget(&p, &q, &a, &b, &cones, solver_settings(s))
             .map_err(|e| Inconclusive::SolverSetup(e.to_string()))?;
-        solver.solve();
-        // clarabel stops at the budget's time limit (`MaxTime`): that is the budget's end.
-        let _ = crate::budget::check_at("a conic solve (clarabel)");
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => Ok(solver.solution.x.clone()),
             status => Err(Inconclusive::SolverStatus(format!("{status:?}"))),
@@ -129,9 +128,32 @@ fn solver_settings(s: &CertifySettings) -> DefaultSettings<f64> {
         tol_gap_abs: s.tol,
         tol_gap_rel: s.tol,
         tol_feas: s.tol,
-        time_limit: crate::budget::seconds_left(),
         ..DefaultSettings::default()
     }
+}
+
+/// clarabel on `min ½xᵀPx + qᵀx` subject to `Ax + s = b`, `s ∈ cones`, solved within the
+/// active budget: its time limit is the time the budget has left, and a solve that ran to
+/// it records the budget's end ("a conic solve (clarabel)"). The solver holds the solution.
+///
+/// # Errors
+/// clarabel's, when the problem's dimensions or the settings are not valid.
+pub(crate) fn solve_in_budget(
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    a: &CscMatrix<f64>,
+    b: &[f64],
+    cones: &[SupportedConeT<f64>],
+    settings: DefaultSettings<f64>,
+) -> Result<DefaultSolver<f64>, SolverError> {
+    let settings = DefaultSettings {
+        time_limit: crate::budget::seconds_left(),
+        ..settings
+    };
+    let mut solver = DefaultSolver::new(p, q, a, b, cones, settings)?;
+    solver.solve();
+    let _ = crate::budget::check_at("a conic solve (clarabel)");
+    Ok(solver)
 }
 
 #[cfg(test)]
