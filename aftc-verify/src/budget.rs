@@ -16,6 +16,7 @@
 //! assert!(out.unwrap().to_string().contains("a table"));
 //! ```
 
+use aftc_core::sim::Interrupt;
 use serde::Serialize;
 use std::cell::RefCell;
 use std::fmt;
@@ -64,6 +65,9 @@ impl Budget {
 pub struct Exhausted {
     /// The step that stopped.
     pub what: String,
+    /// Whether it stopped because the scope's [`Interrupt`] was raised (not for want of
+    /// time or memory).
+    pub interrupted: bool,
 }
 
 impl fmt::Display for Exhausted {
@@ -77,6 +81,7 @@ struct Active {
     bytes: u128,
     budget: Budget,
     first: Option<Exhausted>,
+    stop: Interrupt,
 }
 
 thread_local! {
@@ -84,14 +89,27 @@ thread_local! {
 }
 
 /// Runs `f` with `budget` active on this thread; returns its value and the first
-/// exhaustion met (if any). Scopes nest: the inner one is active inside.
+/// exhaustion met (if any). Scopes nest: the inner one is active inside, and ends when the
+/// outer one's [`Interrupt`] is raised.
 pub fn scope<T>(budget: Budget, f: impl FnOnce() -> T) -> (T, Option<Exhausted>) {
+    let stop = ACTIVE.with(|a| a.borrow().as_ref().map(|a| a.stop.clone()));
+    scope_until(budget, &stop.unwrap_or_default(), f)
+}
+
+/// [`scope`] that also ends when `stop` is raised (e.g. on SIGINT): the next check then
+/// fails, naming the step that was running.
+pub fn scope_until<T>(
+    budget: Budget,
+    stop: &Interrupt,
+    f: impl FnOnce() -> T,
+) -> (T, Option<Exhausted>) {
     let secs = Duration::try_from_secs_f64(budget.seconds).unwrap_or(Duration::MAX);
     let active = Active {
         deadline: Instant::now().checked_add(secs).unwrap_or_else(far_future),
         bytes: (budget.memory_mb * 1e6) as u128,
         budget,
         first: None,
+        stop: stop.clone(),
     };
     let outer = ACTIVE.with(|a| a.borrow_mut().replace(active));
     let value = f();
@@ -103,8 +121,8 @@ fn far_future() -> Instant {
     Instant::now() + Duration::from_secs(1 << 32)
 }
 
-fn record(what: String) -> Exhausted {
-    let e = Exhausted { what };
+fn record(what: String, interrupted: bool) -> Exhausted {
+    let e = Exhausted { what, interrupted };
     ACTIVE.with(|a| {
         if let Some(a) = a.borrow_mut().as_mut() {
             a.first.get_or_insert_with(|| e.clone());
@@ -113,32 +131,42 @@ fn record(what: String) -> Exhausted {
     e
 }
 
-/// An error when the active budget's time has passed (`Ok` outside any scope).
+/// An error when the active budget's time has passed or its [`Interrupt`] was raised
+/// (`Ok` outside any scope).
 ///
 /// # Errors
 /// [`Exhausted`] naming `what` was running.
 pub fn check_at(what: &str) -> Result<(), Exhausted> {
-    let over = ACTIVE.with(|a| {
-        a.borrow()
-            .as_ref()
-            .map(|a| (Instant::now() > a.deadline).then_some(a.budget.seconds))
+    let (stopped, over) = ACTIVE.with(|a| {
+        a.borrow().as_ref().map_or((false, None), |a| {
+            let over = (Instant::now() > a.deadline).then_some(a.budget.seconds);
+            (a.stop.is_raised(), over)
+        })
     });
-    match over.flatten() {
-        Some(s) => Err(record(format!("time budget of {s} s exhausted in {what}"))),
-        None => Ok(()),
+    match (stopped, over) {
+        (true, _) => Err(record(format!("interrupted in {what}"), true)),
+        (false, Some(s)) => Err(record(
+            format!("time budget of {s} s exhausted in {what}"),
+            false,
+        )),
+        (false, None) => Ok(()),
     }
 }
 
 /// Wall-clock seconds left of the active budget (0 once it has passed, `f64::INFINITY`
 /// outside any scope): the time limit of a solver call that cannot be interrupted from
-/// outside, such as clarabel's.
+/// outside, such as clarabel's; 0 also once the scope's [`Interrupt`] is raised.
 pub fn seconds_left() -> f64 {
     ACTIVE.with(|a| {
-        a.borrow().as_ref().map_or(f64::INFINITY, |a| {
-            a.deadline
-                .saturating_duration_since(Instant::now())
-                .as_secs_f64()
-        })
+        a.borrow()
+            .as_ref()
+            .map_or(f64::INFINITY, |a| match a.stop.is_raised() {
+                true => 0.0,
+                false => a
+                    .deadline
+                    .saturating_duration_since(Instant::now())
+                    .as_secs_f64(),
+            })
     })
 }
 
@@ -169,10 +197,13 @@ pub fn reserve(what: &str, items: u128, bytes_each: u128) -> Result<(), Exhauste
             .and_then(|a| (need > a.bytes).then_some(a.budget.memory_mb))
     });
     match over {
-        Some(mb) => Err(record(format!(
-            "memory budget of {mb} MB exhausted: {what} would need about {} MB",
-            need / 1_000_000
-        ))),
+        Some(mb) => Err(record(
+            format!(
+                "memory budget of {mb} MB exhausted: {what} would need about {} MB",
+                need / 1_000_000
+            ),
+            false,
+        )),
         None => Ok(()),
     }
 }
@@ -194,6 +225,23 @@ mod tests {
         });
         assert!(out.unwrap().what.contains("the test loop"));
         assert!(check().is_ok() && !exhausted(), "outside any scope");
+    }
+
+    #[test]
+    fn a_raised_interrupt_ends_the_scope_and_its_inner_scopes() {
+        let stop = Interrupt::default();
+        let ((), out) = scope_until(Budget::default(), &stop, || {
+            assert!(check().is_ok() && seconds_left() > 1.0);
+            stop.raise();
+            let ((), inner) = scope(Budget::default(), || {
+                assert!(check_at("an inner step").is_err());
+                assert_eq!(seconds_left(), 0.0);
+            });
+            assert!(inner.is_some_and(|e| e.interrupted));
+            assert!(check_at("the outer step").is_err());
+        });
+        let out = out.unwrap();
+        assert!(out.interrupted && out.what == "interrupted in the outer step");
     }
 
     #[test]

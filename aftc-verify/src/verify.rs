@@ -63,6 +63,12 @@ pub struct SpecReport {
     pub spec: String,
     /// One report per claim instance.
     pub claims: Vec<ClaimReport>,
+    /// The selected claims that were not run because the run was interrupted (`(eq) name`;
+    /// empty when it was not).
+    pub not_run: Vec<String>,
+    /// Whether the run was interrupted ([`Settings::interrupt`]): claims running then end
+    /// `inconclusive`, and those not started are in `not_run`.
+    pub interrupted: bool,
     /// Wall time, milliseconds.
     pub millis: f64,
 }
@@ -209,6 +215,7 @@ pub fn selects(c: &Claim, f: &str) -> bool {
 
 /// Verifies every claim whose equation number is `filter` or whose name contains it, the
 /// claims in parallel (rayon); `progress` is called with each claim's label as it starts.
+/// Once `s.interrupt` is raised no further claim starts.
 pub fn verify_spec(
     spec: &Spec,
     filter: Option<&str>,
@@ -222,17 +229,28 @@ pub fn verify_spec(
             filter.is_none_or(|f| selects(c, f))
         })
         .collect();
-    let per_claim: Vec<Vec<ClaimReport>> = chosen
+    let label = |i: usize| format!("({}) {}", spec.claims[i].eq, spec.claims[i].name);
+    let per_claim: Vec<Option<Vec<ClaimReport>>> = chosen
         .par_iter()
         .map(|&i| {
-            let c = &spec.claims[i];
-            progress(&format!("({}) {}", c.eq, c.name));
-            verify_claim(spec, i, s)
+            if s.interrupt.is_raised() {
+                return None;
+            }
+            progress(&label(i));
+            Some(verify_claim(spec, i, s))
         })
+        .collect();
+    let not_run = chosen
+        .iter()
+        .zip(&per_claim)
+        .filter(|(_, r)| r.is_none())
+        .map(|(&i, _)| label(i))
         .collect();
     SpecReport {
         spec: spec.name.clone(),
-        claims: per_claim.into_iter().flatten().collect(),
+        claims: per_claim.into_iter().flatten().flatten().collect(),
+        not_run,
+        interrupted: s.interrupt.is_raised(),
         millis: start.elapsed().as_secs_f64() * 1e3,
     }
 }
@@ -295,28 +313,27 @@ pub fn check_claim(spec_text: &str, file: &str, index: usize) -> Result<String, 
 /// For the CLI's `aftc verify`: verifies the claims of `spec` (those matching
 /// `claim_filter`, see [`verify_spec`]) with `settings`, calling `progress` with each
 /// claim's name before it runs. Returns the printed report (the table with details, or
-/// pretty JSON of [`SpecReport`] when `json`) and whether every expectation is met.
+/// pretty JSON of [`SpecReport`] when `json`) and the report.
 pub fn run_cli(
     spec: &Spec,
     claim_filter: Option<&str>,
     json: bool,
     settings: &Settings,
     progress: &(dyn Fn(&str) + Sync),
-) -> (String, bool) {
+) -> (String, SpecReport) {
     let report = verify_spec(spec, claim_filter, settings, progress);
-    let met = report.all_met();
     let text = if json {
         serde_json::to_string_pretty(&report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
     } else {
         report.table()
     };
-    (text, met)
+    (text, report)
 }
 
 impl SpecReport {
-    /// Whether every claim meets its expectation.
+    /// Whether every claim meets its expectation (never after an interruption).
     pub fn all_met(&self) -> bool {
-        self.claims.iter().all(meets)
+        !self.interrupted && self.claims.iter().all(meets)
     }
 
     /// The terminal table, then each claim's details.
@@ -331,10 +348,20 @@ impl SpecReport {
         let met = self.claims.iter().filter(|c| meets(c)).count();
         let _ = writeln!(
             out,
-            "{met}/{} claims meet their expectation; {:.0} ms\n",
+            "{met}/{} claims meet their expectation; {:.0} ms",
             self.claims.len(),
             self.millis
         );
+        if self.interrupted {
+            let _ = writeln!(
+                out,
+                "INTERRUPTED: the claims running then are inconclusive; {} not run{}{}",
+                self.not_run.len(),
+                if self.not_run.is_empty() { "" } else { ": " },
+                self.not_run.join(", ")
+            );
+        }
+        out.push('\n');
         for c in &self.claims {
             out.push_str(&c.details());
         }

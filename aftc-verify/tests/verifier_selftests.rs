@@ -292,6 +292,37 @@ fn reports_serialize_and_tabulate() {
     assert!(r.table().contains("certified (!)"), "{}", r.table());
 }
 
+/// An interrupt raised as the first claim starts: the claims that started end
+/// `inconclusive` naming the interruption (or `falsified`: a counterexample found before
+/// the first check stands), the others are listed as not run, and the run does not meet
+/// its expectations.
+#[test]
+fn an_interrupted_run_says_what_it_did_not_verify() {
+    let sp = Spec::default_spec().unwrap();
+    let s = Settings::default();
+    let r = verify_spec(&sp, None, &s, &|_| s.interrupt.raise());
+    assert!(r.interrupted && !r.all_met());
+    assert!(
+        !r.not_run.is_empty() && !r.claims.is_empty(),
+        "{}",
+        r.table()
+    );
+    let cut = |c: &&ClaimReport| {
+        c.verdict.status == Status::Inconclusive && c.details().contains("interrupted in ")
+    };
+    for c in &r.claims {
+        assert!(
+            cut(&c) || c.verdict.status == Status::Falsified,
+            "{}",
+            c.details()
+        );
+    }
+    assert!(r.claims.iter().any(|c| cut(&c)), "{}", r.table());
+    let started: std::collections::BTreeSet<usize> = r.claims.iter().map(|c| c.index).collect();
+    assert_eq!(started.len() + r.not_run.len(), sp.claims.len());
+    assert!(r.table().contains("INTERRUPTED"), "{}", r.table());
+}
+
 #[test]
 fn the_paper_claims_expected_to_fail_break_at_their_points() {
     let sp = Spec::default_spec().unwrap();

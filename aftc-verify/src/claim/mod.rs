@@ -56,6 +56,7 @@ use crate::sample::SampleSettings;
 use crate::sos::{Certificate, Method};
 use aftc_core::expr::ast::Rel;
 use aftc_core::expr::{Graph, Id, Sym};
+use aftc_core::sim::Interrupt;
 use aftc_core::spec::{Claim, Enough, Spec};
 use inline::{free_symbols, substitute};
 use serde::Serialize;
@@ -391,6 +392,10 @@ pub struct Settings {
     pub open_strip: f64,
     /// Each claim's time and memory (a claim's own `budget` overrides it).
     pub budget: Budget,
+    /// Raised from outside (e.g. on SIGINT): a running claim ends `inconclusive` at its next
+    /// check, naming the step; claims not yet started are not run.
+    #[serde(skip)]
+    pub interrupt: Interrupt,
 }
 
 impl Default for Settings {
@@ -418,6 +423,7 @@ impl Default for Settings {
             },
             open_strip: 1e-9,
             budget: Budget::default(),
+            interrupt: Interrupt::default(),
         }
     }
 }
@@ -627,11 +633,15 @@ impl Verdict {
 /// certificates; `enough` decides whether a clean sample is [`Status::Sampled`] (rather
 /// than [`Status::Inconclusive`]) when no certificate is found.
 pub fn run(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
-    let (mut v, exhausted) = budget::scope(s.budget, || run_within(p, s, enough));
+    let (mut v, exhausted) =
+        budget::scope_until(s.budget, &s.interrupt, || run_within(p, s, enough));
     // A step refused by the budget may have left partial results: only a confirmed
     // counterexample stands then.
     if let Some(e) = exhausted.filter(|_| v.status != Status::Falsified) {
-        v = inconclusive(format!("over budget: {e}"));
+        v = inconclusive(match e.interrupted {
+            true => e.to_string(),
+            false => format!("over budget: {e}"),
+        });
     }
     v
 }

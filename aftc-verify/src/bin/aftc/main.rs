@@ -265,7 +265,7 @@ fn main() -> ExitCode {
         Cmd::Derive { spec, function } => derive_cmd(spec.as_deref(), function.as_deref()),
         Cmd::Simulate(a) => study::simulate_cmd(&a, &stop),
         Cmd::Campaign(a) => campaign::campaign_cmd(&a, &stop),
-        Cmd::Verify(a) => verify::verify_cmd(&a),
+        Cmd::Verify(a) => verify::verify_cmd(&a, &stop),
         Cmd::Paper { spec, out, t_end } => study::paper_cmd(spec.as_deref(), &out, t_end, &stop),
     };
     match end {

@@ -1,6 +1,7 @@
 //! `aftc verify`.
 
 use super::{End, checks, say};
+use aftc_core::sim::Interrupt;
 use aftc_core::spec::Spec;
 use aftc_verify::diag::load_spec;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -52,13 +53,16 @@ fn check_claim(spec: &Spec, filter: &str) {
 }
 
 /// `aftc verify`.
-pub fn verify_cmd(a: &VerifyArgs) -> miette::Result<End> {
+pub fn verify_cmd(a: &VerifyArgs, stop: &Interrupt) -> miette::Result<End> {
     checks::positive("verify", "t-end", a.t_end);
     let spec = load_spec(a.spec.as_deref())?;
     if let Some(f) = &a.claim {
         check_claim(&spec, f);
     }
-    let mut settings = aftc_verify::claim::Settings::default();
+    let mut settings = aftc_verify::claim::Settings {
+        interrupt: stop.clone(),
+        ..aftc_verify::claim::Settings::default()
+    };
     if let Some(b) = &a.budget {
         match settings.budget.parse(b) {
             Ok(budget) => settings.budget = budget,
@@ -69,12 +73,15 @@ pub fn verify_cmd(a: &VerifyArgs) -> miette::Result<End> {
         ProgressStyle::with_template("{spinner} verifying {msg}")
             .map_err(|e| miette::miette!("{e}"))?,
     );
-    let (text, met) =
+    let (text, report) =
         aftc_verify::verify::run_cli(&spec, a.claim.as_deref(), a.json, &settings, &|name| {
             pb.set_message(name.to_string());
         });
     pb.finish_and_clear();
     say!("{}", text.trim_end());
+    if report.interrupted {
+        return Ok(End::Interrupted);
+    }
     if a.theorem1 {
         let t_end = a.t_end.unwrap_or(100.0);
         let r = aftc_verify::theorem::theorem1(&spec, t_end).map_err(|e| miette::miette!("{e}"))?;
@@ -87,7 +94,7 @@ pub fn verify_cmd(a: &VerifyArgs) -> miette::Result<End> {
             }
         );
     }
-    if met {
+    if report.all_met() {
         Ok(End::Completed)
     } else {
         Err(miette::miette!("some claims do not meet their `expect`"))
