@@ -394,12 +394,44 @@ measures = ["x"]
 
 [controller.signals]
 e = {{ body = "2*x + 1" }}
+q = {{ body = "1/x" }}
 
 [controller.outputs]
 u = {{ body = "0" }}
 {claims}"#
     );
     Spec::parse(&text, "rising.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A claim that names a signal or a `let` is undefined wherever that definition is, even
+/// where its sides, as lowered, no longer hold it (`0*q` is the constant 0): such claims are
+/// falsified at the point, never certified; where the definition is defined they hold.
+#[test]
+fn cancelled_definitions_keep_their_domain() {
+    let claim = |lhs: &str, x: &str, lets: &str, expect: &str| {
+        format!(
+            "[[claims]]\neq = \"c\"\nexpect = \"{expect}\"\nlhs = \"{lhs}\"\nrhs = \"1\"\n{lets}domain = {{ x = \"{x}\" }}\n"
+        )
+    };
+    let lets = "let = { r = \"ln(x)\", a = \"0*r + 1\" }\n";
+    let cases = [
+        ("0*q", ""),
+        ("q - q", ""),
+        ("q^0", ""),
+        ("0*r", lets),
+        ("a - a", lets),
+        ("0*dot(q)", ""),
+    ];
+    for (lhs, l) in cases {
+        for (x, expect, status) in [
+            ("[-1, 1]", "fails", Status::Falsified),
+            ("[1, 2]", "holds", Status::Certified),
+        ] {
+            let sp = plant_spec("1", &claim(lhs, x, l, expect));
+            let r = &verify_claim(&sp, 0, &Settings::default())[0];
+            assert_eq!(r.verdict.status, status, "{lhs} on {x}:\n{}", r.details());
+        }
+    }
 }
 
 /// Claims on `e = 2x + 1 > 0` whose time derivative `2ẋ` is in the claim, next to an `|X|`

@@ -125,3 +125,21 @@ fn a_model_of_another_spec_is_refused() {
     .unwrap_err();
     assert!(matches!(e, SimError::Fingerprint { .. }), "{e}");
 }
+
+/// A `domain` or `bound` on a state is refused where it is written (the simulator checks
+/// signals: a state's constraint would go unchecked), with the signal to write instead.
+#[test]
+fn a_constraint_on_a_state_is_refused_with_the_signal_to_write() {
+    let rate = r#"rate = "lam_vj1*(signed(Delta_l, absd)/Phi_l + signed(Delta_psi, absd)/(Phi_psi*l)) - lam_vj2*vhat" }"#;
+    for key in ["domain", "bound"] {
+        let with = rate.replace(" }", &format!(", {key} = \"(-5, 5)\" }}"));
+        let e = spec_error(&edited(rate, &with));
+        assert_eq!(e.field, format!("controller.states.vhat.{key}"), "{e}");
+        assert!(
+            e.message.contains(&format!(
+                "`vhat_{key} = {{ body = \"vhat\", {key} = \"(-5, 5)\" }}`"
+            )),
+            "{e}"
+        );
+    }
+}

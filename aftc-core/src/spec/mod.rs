@@ -442,6 +442,11 @@ pub struct Claim {
     pub lets: Vec<(Sym, Id)>,
     /// `with = { v = "alpha_v" }`: spec names replaced in the derived claim.
     pub with: Vec<(Sym, Id)>,
+    /// The definitions (`let`s, signals, outputs) that the claim's sides name, and those
+    /// that the named `let`s name in turn, each once: the claim is undefined wherever one
+    /// of them is, even where its sides as lowered no longer hold it (`0*r`, `r - r`,
+    /// `r^0` are lowered to constants).
+    pub mentions: Vec<Sym>,
     /// The mode whose parameter values the claim is verified with (`None`: the spec's).
     pub mode: Option<String>,
     /// The statement as written (`lhs rel rhs`).

@@ -73,6 +73,9 @@ pub struct Problem {
     pub rhs: Id,
     /// The comparison.
     pub rel: Rel,
+    /// The definitions the claim names (`let`s, signals: [`Claim::mentions`]), inlined:
+    /// each must be defined wherever the claim is, even where the sides no longer hold it.
+    pub mentioned: Vec<Id>,
     /// The domain.
     pub domain: Domain,
     /// The claim's sides as written (in `graph`), and the parameter values, for evaluation.
@@ -255,10 +258,18 @@ impl Problem {
             model.derive(&mut g, sides[0]),
             model.derive(&mut g, sides[1]),
         );
+        let mentioned: Vec<Id> = claim
+            .mentions
+            .iter()
+            .map(|&s| {
+                let v = g.var_sym(s);
+                model.derive(&mut g, v)
+            })
+            .collect();
         let (mut raw, assume) = derived_domain(&mut g, claim, &model, &elims);
         raw.extend(fresh.iter().flat_map(|f| f.vars.iter().cloned()));
         let kept: Vec<Sym> = raw.iter().map(|r| r.0).collect();
-        missing_variables(&g, &[lhs, rhs], &kept)?;
+        missing_variables(&g, &[&[lhs, rhs], &mentioned[..]].concat(), &kept)?;
         let eliminated = elims
             .iter()
             .map(|e| {
@@ -273,6 +284,7 @@ impl Problem {
             lhs,
             rhs,
             rel: claim.rel,
+            mentioned,
             domain,
             original: (lhs, rhs),
             params,
@@ -281,6 +293,13 @@ impl Problem {
             replaced: fresh.map_or_else(Vec::new, |f| f.replaced),
             generalized: None,
         })
+    }
+
+    /// The conditions under which the claim is defined: those of its sides and of every
+    /// definition it names ([`Problem::mentioned`]).
+    pub fn obligations(&mut self) -> Vec<defined::Obligation> {
+        let roots = [&[self.lhs, self.rhs], &self.mentioned[..]].concat();
+        defined::obligations(&mut self.graph, &roots)
     }
 
     /// [`Problem::lift`] for an exact point (one expression per variable): an eliminated
@@ -651,7 +670,7 @@ fn run_within(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
         Ok(summary) => summary,
         Err(v) => return *v,
     };
-    let obligations = defined::obligations(&mut p.graph, &[p.lhs, p.rhs]);
+    let obligations = p.obligations();
     match certify::certify(p, s, &obligations) {
         Ok(c) => {
             let status = if c.uncovered.is_empty() {
@@ -785,7 +804,7 @@ fn falsify_within(p: &mut Problem, s: &Settings) -> Result<SampleSummary, Box<Ve
             worst_margin: c.worst_margin,
         },
     };
-    let obligations = defined::obligations(&mut p.graph, &[p.lhs, p.rhs]);
+    let obligations = p.obligations();
     if let Some(c) = falsify::undefined_point(p, &obligations, &s.samples) {
         return Err(Box::new(falsified(c)));
     }

@@ -6,8 +6,9 @@ use super::super::scope::Kind;
 use super::super::scope::Name;
 use super::super::{BudgetSpec, Claim, DOT, Enough, Expect};
 use super::{Cx, is_ident, opt_str};
-use crate::expr::Id;
 use crate::expr::ast::Rel;
+use crate::expr::ast::{Ast, AstKind};
+use crate::expr::{Id, Sym};
 
 /// A claim may name anything of the spec: the verifier inlines the spec's definitions.
 const CLAIM_KINDS: &[Kind] = &[
@@ -151,6 +152,7 @@ impl Cx<'_> {
         // A `let` is a named definition: a leaf the verifier inlines (so that `d(e, a)` can
         // differentiate by it), visible to later lets and the sides.
         let mut lets = Vec::new();
+        let mut let_mentions = Vec::new();
         if let Some(lf) = cf.get("let") {
             for e in lf.entries()? {
                 self.local_name(e.key, &e.key_span, &e.field, &locals)?;
@@ -159,8 +161,12 @@ impl Cx<'_> {
                     format!("it is {kind} of the spec (a domain variable of that name would stand for it)")
                 });
                 self.refuse_name(e.key, (&e.key_span, &e.field), "a claim's `let`", why)?;
-                let id = self.formula(&e.field.formula()?, CLAIM_KINDS, &locals, CONTEXT)?;
+                let form = e.field.formula()?;
+                let id = self.formula(&form, CLAIM_KINDS, &locals, CONTEXT)?;
                 let sym = self.g.sym(e.key);
+                let mut named = Vec::new();
+                self.mentions_in(&form.text, &mut named);
+                let_mentions.push((sym, named));
                 self.ns.names.insert(
                     e.key.to_string(),
                     Name {
@@ -187,7 +193,12 @@ impl Cx<'_> {
                 Some(name.to_string())
             }
         };
-        let result = self.claim_body(c, &cf, &locals, domain, lets, mode, eq, enough, budget);
+        let result = self
+            .claim_body(c, &cf, &locals, domain, lets, mode, eq, enough, budget)
+            .map(|claim| Claim {
+                mentions: closure(claim.mentions, &let_mentions),
+                ..claim
+            });
         for (sym, _) in lets_of(&result) {
             let name = self.g.name(sym).to_string();
             self.ns.names.remove(&name);
@@ -215,6 +226,9 @@ impl Cx<'_> {
         };
         let (lhs, lt) = side(self, "lhs")?;
         let (rhs, rt) = side(self, "rhs")?;
+        let mut mentions = Vec::new();
+        self.mentions_in(&lt, &mut mentions);
+        self.mentions_in(&rt, &mut mentions);
         let with = self.with(cf.get("with"), locals)?;
         let r = rel(cf.get("rel"))?;
         let mut assume = Vec::new();
@@ -244,6 +258,7 @@ impl Cx<'_> {
             assume,
             lets,
             with,
+            mentions,
             mode,
             text: format!("{lt} {} {rt}", r.symbol()),
             note: opt_str(cf.get("note"))?.unwrap_or_default(),
@@ -286,4 +301,60 @@ impl Cx<'_> {
         }
         Ok(out)
     }
+
+    /// The definitions (`let`s, signals, outputs, reference signals) that the formula
+    /// `text` names, into `out` (a formula that does not parse adds nothing: lowering it
+    /// reports the error).
+    fn mentions_in(&self, text: &str, out: &mut Vec<Sym>) {
+        if let Ok(ast) = crate::expr::parse::parse_expr(text) {
+            self.mentions_of(&ast, out);
+        }
+    }
+
+    /// [`Cx::mentions_in`] on a parsed formula.
+    fn mentions_of(&self, ast: &Ast, out: &mut Vec<Sym>) {
+        match &ast.kind {
+            AstKind::Num(_) => {}
+            AstKind::Name(n) => {
+                let defined = self.ns.names.get(n).filter(|n| match n.kind {
+                    Kind::ClaimVar => n.def.is_some(),
+                    k => DEFINED.contains(&k),
+                });
+                if let Some(n) = defined.filter(|n| !out.contains(&n.sym)) {
+                    out.push(n.sym);
+                }
+            }
+            AstKind::Neg(a) => self.mentions_of(a, out),
+            AstKind::Bin(_, a, b) => {
+                self.mentions_of(a, out);
+                self.mentions_of(b, out);
+            }
+            AstKind::Call { args, .. } => args.iter().for_each(|a| self.mentions_of(a, out)),
+        }
+    }
 }
+
+/// The definitions the sides name (`side`), with those that the named `let`s name in turn
+/// (`lets`: each let and what its formula names), each once.
+fn closure(side: Vec<Sym>, lets: &[(Sym, Vec<Sym>)]) -> Vec<Sym> {
+    let mut out = side;
+    let mut k = 0;
+    while let Some(&s) = out.get(k) {
+        for n in lets.iter().filter(|l| l.0 == s).flat_map(|l| &l.1) {
+            if !out.contains(n) {
+                out.push(*n);
+            }
+        }
+        k += 1;
+    }
+    out
+}
+
+/// The kinds of names that stand for a formula of the spec (which may be undefined
+/// somewhere).
+const DEFINED: [Kind; 4] = [
+    Kind::PlantSignal,
+    Kind::CtrlSignal,
+    Kind::Output,
+    Kind::Reference,
+];

@@ -116,7 +116,9 @@ pub fn signal(
     })
 }
 
-/// One state entry: `{ init, rate, eq }`.
+/// One state entry: `{ init, rate, eq }`. A `domain` or `bound` there is an error that
+/// says to put it on a signal equal to the state (the simulator checks signals; a state's
+/// constraint would otherwise go unchecked).
 pub fn state(
     src: &Source,
     key: &str,
@@ -125,9 +127,18 @@ pub fn state(
     kind: Kind,
 ) -> Result<Item, SpecError> {
     let t = Fields::new(f, STATE_KEYS)?;
+    for k in ["domain", "bound"] {
+        if let Some(c) = t.get(k) {
+            let text = c.str().unwrap_or("(lo, hi)");
+            return Err(c.error(format!(
+                "a state takes no `{k}`: the simulator checks signals; declare one equal to \
+                 the state, e.g. `{key}_{k} = {{ body = \"{key}\", {k} = \"{text}\" }}` in \
+                 the same part's `signals`"
+            )));
+        }
+    }
     let (body, ast) = parse_formula(src, t.req("rate")?.formula()?)?;
     let init = Some(parse_formula(src, t.req("init")?.formula()?)?);
-    let fm = |k: &str| t.get(k).map(|x| x.formula()).transpose();
     let item = Item::new(
         key.to_string(),
         f.path().to_string(),
@@ -136,12 +147,7 @@ pub fn state(
         opt_str(t.get("eq"))?,
         (body, ast),
     );
-    Ok(Item {
-        init,
-        domain: fm("domain")?,
-        bound: fm("bound")?,
-        ..item
-    })
+    Ok(Item { init, ..item })
 }
 
 /// The `signals`, `states` (and `outputs`) tables of a part.
