@@ -178,10 +178,7 @@ fn builtin(f: Builtin, a: &[Interval]) -> Interval {
         Builtin::Sin => x.sin(),
         Builtin::Cos => x.cos(),
         Builtin::Tan => x.sin().checked_div(x.cos()).unwrap_or(Interval::ENTIRE),
-        Builtin::Atan2 => {
-            let pi = round::next_up(std::f64::consts::PI);
-            iv(-pi, pi)
-        }
+        Builtin::Atan2 => x.atan2(a[1]),
         Builtin::Exp => x.exp(),
         Builtin::Ln => x.ln().unwrap_or(Interval::ENTIRE),
         Builtin::Sqrt => x.sqrt().unwrap_or(Interval::ENTIRE),

@@ -146,6 +146,44 @@ impl Interval {
         monotone(self, f64::atan, &[(0.0, 0.0)], (-half_pi, half_pi))
     }
 
+    /// `atan2(y, x)` with `self` as `y`: the angle of `(x, y)` in `(-π, π]` (`π` on the
+    /// negative `x` axis, `y = 0`), from `atan` of a quotient on each half-plane the box
+    /// lies in (the intersection where it lies in two); `[-π, π]` for a box that meets the
+    /// negative `x` axis from both sides or holds the origin.
+    pub fn atan2(self, x: Self) -> Self {
+        let y = self;
+        let pi = Interval {
+            lo: PI,
+            hi: round::next_up(PI),
+        };
+        let half_pi = Interval {
+            lo: FRAC_PI_2,
+            hi: round::next_up(FRAC_PI_2),
+        };
+        let quotient = |a: Self, b: Self| a.checked_div(b).map(Self::atan).ok();
+        let halves = [
+            (x.lo > 0.0).then(|| quotient(y, x)).flatten(),
+            (y.lo > 0.0)
+                .then(|| quotient(x, y).map(|q| half_pi - q))
+                .flatten(),
+            (y.hi < 0.0)
+                .then(|| quotient(x, y).map(|q| -half_pi - q))
+                .flatten(),
+            (x.hi < 0.0 && y.lo >= 0.0)
+                .then(|| quotient(y, x).map(|q| pi + q))
+                .flatten(),
+        ];
+        let whole = Interval {
+            lo: -pi.hi,
+            hi: pi.hi,
+        };
+        halves
+            .into_iter()
+            .flatten()
+            .try_fold(whole, Self::intersect)
+            .unwrap_or(whole)
+    }
+
     /// `cos(x)`.
     pub fn cos(self) -> Self {
         self.trig(f64::cos, Self::ZERO, &[(0.0, 1.0)])
@@ -235,6 +273,49 @@ mod tests {
 
     fn iv(lo: f64, hi: f64) -> Interval {
         Interval::new(lo, hi).unwrap()
+    }
+
+    /// Over boxes in every quadrant, on the axes and across them, each enclosure holds
+    /// libm's `atan2` at points of the box (the real angle, π at `y = 0`, `x < 0`), and
+    /// boxes inside one half-plane get tight enclosures.
+    #[test]
+    fn atan2_encloses_every_point_of_its_box() {
+        let ends = [-7.0, -1.5, -1e-3, 0.0, 2e-3, 0.75, 3.0, 1e6];
+        let mut tight = 0;
+        for (i, &ylo) in ends.iter().enumerate() {
+            for &yhi in &ends[i..] {
+                for (j, &xlo) in ends.iter().enumerate() {
+                    for &xhi in &ends[j..] {
+                        let (y, x) = (iv(ylo, yhi), iv(xlo, xhi));
+                        let e = y.atan2(x);
+                        for k in 0..=8 {
+                            let (py, px) = (at(y, k), at(x, (k * 5) % 9));
+                            if py == 0.0 && px == 0.0 {
+                                continue;
+                            }
+                            let v = (py + 0.0).atan2(px);
+                            assert!(
+                                e.contains(v),
+                                "atan2({py}, {px}) = {v} outside {e} for {y}, {x}"
+                            );
+                        }
+                        tight += usize::from(e.width() < 3.0);
+                    }
+                }
+            }
+        }
+        assert!(tight > 500, "{tight}");
+        let first = iv(0.5, 1.0).atan2(iv(0.5, 1.0));
+        assert!(first.lo() > 0.46 && first.hi() < 1.11, "{first}");
+        let axis = Interval::ZERO.atan2(iv(-3.0, -2.0));
+        assert!(axis.contains(PI) && axis.width() < 1e-14, "{axis}");
+        let cut = iv(-1.0, 1.0).atan2(iv(-3.0, -2.0));
+        assert!(cut.contains(PI) && cut.contains(-PI + 1e-9), "{cut}");
+    }
+
+    /// The point `k/8` of the way through `x` (inside it whatever the rounding).
+    fn at(x: Interval, k: usize) -> f64 {
+        (x.lo() + (x.hi() - x.lo()) * k as f64 / 8.0).clamp(x.lo(), x.hi())
     }
 
     #[test]
