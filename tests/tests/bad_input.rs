@@ -90,6 +90,33 @@ fn a_non_positive_step() {
     );
 }
 
+/// RK4 steps that do not divide the output interval (the run would cut them to land on
+/// each output instant, and not be the fixed-step method it reports) are refused, with
+/// steps that fit; steps that fit, down to rounding, run.
+#[test]
+fn a_step_that_does_not_divide_the_output_interval() {
+    let s = Spec::default_spec().unwrap();
+    let p = s.param_table(None, &[]).unwrap();
+    let run = |dt: f64| {
+        let st = Settings {
+            integrator: Integrator::Rk4 { dt },
+            t_end: 0.02,
+            ..Settings::from_spec(&s)
+        };
+        simulate(&s, &li2023::Model, &p.values, &st, &mut |_| {})
+    };
+    for (dt, hint) in [(0.003, "e.g. 0.0025 or 0.002"), (0.015, "e.g. 0.01")] {
+        let e = run(dt).unwrap_err();
+        assert!(
+            matches!(e, SimError::Setting(ref m) if m.contains("not a whole number") && m.contains(hint)),
+            "{dt}: {e}"
+        );
+    }
+    for dt in [0.01, 0.0025, 0.01 / 3.0, 1e-3] {
+        assert!(run(dt).is_ok(), "{dt}");
+    }
+}
+
 #[test]
 fn a_set_of_an_unknown_name() {
     let s = Spec::default_spec().unwrap();

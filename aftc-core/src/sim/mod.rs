@@ -330,6 +330,32 @@ pub fn simulate_with(
     Ok(run)
 }
 
+/// Whether RK4 steps of `dt` seconds land on every output instant (`output` seconds apart):
+/// `output` must be a whole number of steps, else the steps would be cut short to reach each
+/// instant and the run would not be the fixed-step method it says.
+///
+/// # Errors
+/// A message saying why, with steps that fit.
+pub fn rk4_step_fits(dt: f64, output: f64) -> Result<(), String> {
+    let k = output / dt;
+    if k >= 1.0 - 1e-9 && (k - k.round()).abs() <= 1e-9 * k {
+        return Ok(());
+    }
+    let fit = |k: f64| output / k;
+    let hint = match k < 1.0 {
+        true => format!("at most the output interval, e.g. {}", fit(1.0)),
+        false => format!(
+            "output/k for a whole k, e.g. {} or {}",
+            fit(k.ceil()),
+            fit(k.ceil() + 1.0)
+        ),
+    };
+    Err(format!(
+        "the output interval, {output} s, is {k:.4} steps, not a whole number of them: the \
+         steps would be cut to land on each output instant; use {hint}"
+    ))
+}
+
 fn check_settings(s: &Settings, f: &Formation, params: &[Vec<f64>]) -> Result<(), SimError> {
     let bad = |m: String| Err(SimError::Setting(m));
     if !(s.t_end > 0.0 && s.t_end.is_finite()) {
@@ -348,6 +374,9 @@ fn check_settings(s: &Settings, f: &Formation, params: &[Vec<f64>]) -> Result<()
         Integrator::Rk4 { dt } if !(dt > 0.0 && dt <= s.t_end) => bad(format!(
             "dt must be positive and at most t_end, found dt = {dt}"
         )),
+        Integrator::Rk4 { dt } if rk4_step_fits(dt, s.output).is_err() => {
+            bad(format!("dt = {dt}: {}", rk4_step_fits(dt, s.output).unwrap_err()))
+        }
         Integrator::Dopri5 { rtol, atol, h_max } if !(rtol > 0.0 && atol > 0.0 && h_max > 0.0) => {
             bad(format!(
                 "tolerances and h_max must be positive, found rtol = {rtol}, atol = {atol}, h_max = {h_max}"

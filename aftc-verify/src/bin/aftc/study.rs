@@ -37,12 +37,20 @@ fn settings(spec: &Spec, a: &SimArgs, stop: &Interrupt) -> Settings {
             }
         }
     };
-    match s.integrator {
-        Integrator::Rk4 { dt } if dt > s.t_end => checks::usage(
-            "simulate",
-            format!("--dt {dt} is longer than the horizon, {} s", s.t_end),
-        ),
-        _ => {}
+    if let Integrator::Rk4 { dt } = s.integrator {
+        let from = match a.dt {
+            Some(_) => format!("--dt {dt}"),
+            None => format!("the spec's simulation.dt = {dt}"),
+        };
+        if dt > s.t_end {
+            checks::usage(
+                "simulate",
+                format!("{from} is longer than the horizon, {} s", s.t_end),
+            );
+        }
+        if let Err(e) = aftc_core::sim::rk4_step_fits(dt, s.output) {
+            checks::usage("simulate", format!("{from}: {e}"));
+        }
     }
     s.interrupt = stop.clone();
     s.lanes = a.lanes;
