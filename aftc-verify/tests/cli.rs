@@ -201,6 +201,14 @@ fn flags_that_do_not_apply_and_values_out_of_range_are_usage_errors() {
         &["simulate", "--sweep", "eps=1", "--set", "eps=3"],
         "both swept (--sweep) and set (--set)",
     );
+    usage_error(
+        &["simulate", "--dt", "0.003"],
+        "--dt 0.003: the output interval, 0.01 s, is 3.3333 steps",
+    );
+    usage_error(
+        &["derive", "--function", "nosuch"],
+        "no function `nosuch` is used by the spec (code is generated for the functions it uses: barrier, delta, ppf, signed)",
+    );
 }
 
 #[test]

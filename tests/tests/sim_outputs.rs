@@ -164,4 +164,9 @@ fn an_interrupted_run_keeps_whole_rows_and_a_far_horizon_costs_nothing_up_front(
     assert_eq!(r.trace.rows(), 51);
     assert_eq!(r.trace.data.len(), 51 * r.trace.columns.len());
     assert_eq!(r.trace.column("t").unwrap().last(), Some(&0.5));
+    assert_eq!(
+        (stop.t, r.t),
+        (0.5, 0.5),
+        "the time reached is where it stopped"
+    );
 }

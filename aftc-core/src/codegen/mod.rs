@@ -38,6 +38,17 @@ pub enum CodegenError {
     /// The generated text is not Rust (a bug of the generator).
     #[error("generated code does not parse ({0}); please report this with the spec")]
     Syntax(String),
+    /// [`function_source`] was asked for a function the spec's code does not have.
+    #[error(
+        "no function `{name}` is used by the spec (code is generated for the functions it uses: {})",
+        if used.is_empty() { "none".to_string() } else { used.join(", ") }
+    )]
+    NoFunction {
+        /// The name asked for.
+        name: String,
+        /// The user functions the spec uses.
+        used: Vec<String>,
+    },
 }
 
 /// The generated module as tokens (what `controller!` expands into).
@@ -86,9 +97,25 @@ pub fn function_source(spec: &Spec, name: &str) -> Result<String, CodegenError> 
         }
     }
     if out.is_empty() {
-        return Err(CodegenError::Syntax(format!(
-            "no function `{name}` is used by the spec"
-        )));
+        let all: Vec<&str> = (prog.graph.functions())
+            .filter(|(f, _)| prog.functions.contains_key(f))
+            .map(|(_, func)| func.name.as_str())
+            .collect();
+        // A derivative `f_dx` is shown with `f`.
+        let derivative = |n: &str| {
+            all.iter()
+                .any(|b| n.strip_prefix(b).is_some_and(|r| r.starts_with("_d")))
+        };
+        let mut used: Vec<String> = all
+            .iter()
+            .filter(|n| !derivative(n))
+            .map(|n| n.to_string())
+            .collect();
+        used.sort();
+        return Err(CodegenError::NoFunction {
+            name: name.to_string(),
+            used,
+        });
     }
     pretty(&TokenStream::from_str(&out).map_err(|e| CodegenError::Syntax(e.to_string()))?)
 }

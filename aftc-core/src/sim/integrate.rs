@@ -199,7 +199,8 @@ impl Driver<'_, '_, '_, '_> {
         }
     }
 
-    /// Ends the run before the step from `t` when the interrupt flag is raised.
+    /// Ends the run at `t` (its state there evaluated, checked and observed: the time
+    /// reached) before the step from `t`, when the interrupt flag is raised.
     fn check_interrupt(&self, t: f64) -> Result<(), Stop> {
         if self.settings.interrupt.is_raised() {
             return Err(Stop {
@@ -261,10 +262,10 @@ impl Driver<'_, '_, '_, '_> {
         }
         let mut t = 0.0;
         while t < self.settings.t_end - self.tol {
-            self.check_interrupt(t)?;
             let t1 = self.next_time(t, dt);
             self.st.set_regimes(t + 0.5 * (t1 - t));
             self.rk4_eval(t, x, &mut k[0], &mut lanes, false)?;
+            self.check_interrupt(t)?;
             let st = &mut self.st;
             match &mut lanes {
                 None => rk4_step(x, &mut k, t, t1, &mut |t, x, dx| st.stage(t, x, dx))?,
@@ -446,10 +447,10 @@ impl Driver<'_, '_, '_, '_> {
             self.st.set_regimes(0.5 * (t + piece_end));
             let mut fresh = true;
             while t < piece_end - self.tol {
-                self.check_interrupt(t)?;
                 if fresh {
                     self.eval_observe(t, x, false, |st| st.f(t, x, &mut b.k[0]))?;
                 }
+                self.check_interrupt(t)?;
                 let target = piece_end.min(self.next_out());
                 let clipped = target - t < h.min(h_max);
                 let h_try = if clipped { target - t } else { h.min(h_max) };

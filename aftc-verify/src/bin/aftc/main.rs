@@ -231,6 +231,9 @@ fn derive_cmd(spec: Option<&std::path::Path>, function: Option<&str>) -> miette:
         Some(f) => aftc_core::codegen::function_source(&spec, f),
         None => aftc_core::codegen::generate_pretty(&spec),
     };
+    if let Err(e @ aftc_core::codegen::CodegenError::NoFunction { .. }) = &code {
+        checks::usage("derive", e);
+    }
     say!("{}", code.map_err(|e| miette::miette!("{e}"))?.trim_end());
     Ok(End::Completed)
 }
