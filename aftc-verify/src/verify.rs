@@ -420,9 +420,11 @@ impl ClaimReport {
                 .collect::<Vec<_>>()
                 .join("; ");
         }
-        v.samples.as_ref().map_or_else(String::new, |s| {
-            format!("{} samples, worst margin {:.3e}", s.n, s.worst_margin)
-        })
+        match (&v.samples, &v.reason) {
+            (Some(s), _) => format!("{} samples, worst margin {:.3e}", s.n, s.worst_margin),
+            (None, Some(r)) => r.clone(),
+            (None, None) => String::new(),
+        }
     }
 
     /// The claim, its domain, and the full evidence (counterexample, proofs, reason).

@@ -93,6 +93,18 @@ pub enum DomainError {
         /// Its upper end rounded down, as f64.
         hi: f64,
     },
+    /// A constant end that is no finite number (`sqrt(-1)`, `1/0`) and not `±inf` either.
+    #[error(
+        "the {which} end of `{name}`, `{text}`, is not a finite number (undefined or too large for f64)"
+    )]
+    UndefinedEnd {
+        /// The variable.
+        name: String,
+        /// `lower` or `upper`.
+        which: &'static str,
+        /// The end as printed.
+        text: String,
+    },
     /// A side is empty.
     #[error("the interval of `{name}` is empty: [{lo}, {hi}]")]
     Empty {
@@ -433,6 +445,18 @@ pub(crate) fn infinite_end(g: &Graph, id: Id) -> Option<bool> {
 fn direct(g: &Graph, v: &Var) -> Result<(Coord, Ends), DomainError> {
     let (lo_iv, hi_iv) = (const_interval(g, v.lo), const_interval(g, v.hi));
     let (lo_inf, hi_inf) = (infinite_end(g, v.lo), infinite_end(g, v.hi));
+    for (which, iv, inf, id) in [
+        ("lower", lo_iv, lo_inf, v.lo),
+        ("upper", hi_iv, hi_inf, v.hi),
+    ] {
+        if inf.is_none() && !iv.is_bounded() {
+            return Err(DomainError::UndefinedEnd {
+                name: v.name.clone(),
+                which,
+                text: g.print(id),
+            });
+        }
+    }
     let lo = if lo_inf.is_some() {
         f64::NEG_INFINITY
     } else {
@@ -704,5 +728,19 @@ mod tests {
         assert!(matches!(empty, Err(DomainError::Empty { .. })), "{empty:?}");
         let point = var(&mut g, "1", "1", false);
         assert!(point.is_ok(), "{point:?}");
+        for (lo, hi) in [
+            ("0", "sqrt(-1)"),
+            ("1/0", "1"),
+            ("0", "ln(0)"),
+            ("0", "1e300*1e300"),
+        ] {
+            let e = var(&mut g, lo, hi, false);
+            assert!(
+                matches!(e, Err(DomainError::UndefinedEnd { .. })),
+                "[{lo}, {hi}]: {e:?}"
+            );
+        }
+        let unbounded = var(&mut g, "0", "inf", true);
+        assert!(unbounded.is_ok(), "{unbounded:?}");
     }
 }

@@ -99,8 +99,16 @@ fn write_study(
     let figures = figures.map_err(err)?;
     for o in outcomes {
         let r = &o.report;
+        let broken = r.summary.margins.iter().filter(|m| !m.kept).count();
         let end = r.stop.as_ref().map_or_else(
-            || format!("completed {} s", r.t_end),
+            || match broken {
+                0 => format!("completed {} s", r.t_end),
+                n => format!(
+                    "completed {} s, {n} of {} constraints VIOLATED",
+                    r.t_end,
+                    r.summary.margins.len()
+                ),
+            },
             |s| format!("STOPPED at {}", s.message),
         );
         say!(
