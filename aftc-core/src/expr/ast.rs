@@ -30,6 +30,23 @@ pub struct Ast {
     pub span: Span,
 }
 
+impl Ast {
+    /// Calls `f` with every name the formula reads (not the names of called functions), in
+    /// order, repeats included.
+    pub fn for_each_name(&self, f: &mut impl FnMut(&str)) {
+        match &self.kind {
+            AstKind::Num(_) => {}
+            AstKind::Name(n) => f(n),
+            AstKind::Neg(a) => a.for_each_name(f),
+            AstKind::Bin(_, a, b) => {
+                a.for_each_name(f);
+                b.for_each_name(f);
+            }
+            AstKind::Call { args, .. } => args.iter().for_each(|a| a.for_each_name(f)),
+        }
+    }
+}
+
 /// The kinds of formula nodes.
 #[derive(Clone, Debug, PartialEq)]
 pub enum AstKind {

@@ -150,18 +150,33 @@ fn derived_domain(
 
 /// An error naming the symbols of `roots` that are not among `vars`.
 fn missing_variables(g: &Graph, roots: &[Id], vars: &[Sym]) -> Result<(), String> {
-    let missing: Vec<String> = free_symbols(g, roots)
-        .into_iter()
-        .filter(|s| !vars.contains(s))
-        .map(|s| format!("`{}`", g.name(s)))
-        .collect();
+    let free = free_symbols(g, roots);
+    let missing: Vec<Sym> = free.iter().copied().filter(|s| !vars.contains(s)).collect();
     if missing.is_empty() {
         return Ok(());
     }
+    // A domain variable the claim does not read, close to a missing name, is likely a
+    // misspelling of it.
+    let unread = || {
+        vars.iter()
+            .filter(|v| !free.contains(v))
+            .map(|&v| g.name(v))
+    };
+    let named: Vec<String> = missing
+        .iter()
+        .map(|&s| {
+            let hint = aftc_core::spec::suggest(g.name(s), unread());
+            let hint = hint.replace(
+                "did you mean",
+                "the domain has a variable the claim does not read:",
+            );
+            format!("`{}`{hint}", g.name(s))
+        })
+        .collect();
     let one = missing.len() == 1;
     Err(format!(
         "the claim, derived, depends on {}, which {} not a variable of its domain: give {} a range in `domain` (or a value through `with`)",
-        missing.join(", "),
+        named.join(", "),
         if one { "is" } else { "are" },
         if one { "it" } else { "each" },
     ))

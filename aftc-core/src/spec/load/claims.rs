@@ -6,8 +6,9 @@ use super::super::scope::Kind;
 use super::super::scope::Name;
 use super::super::{BudgetSpec, Claim, DOT, Enough, Expect};
 use super::{Cx, is_ident, opt_str};
+use crate::expr::ast::Ast;
 use crate::expr::ast::Rel;
-use crate::expr::ast::{Ast, AstKind};
+use crate::expr::parse::parse_expr;
 use crate::expr::{Id, Sym};
 
 /// A claim may name anything of the spec: the verifier inlines the spec's definitions.
@@ -306,31 +307,22 @@ impl Cx<'_> {
     /// `text` names, into `out` (a formula that does not parse adds nothing: lowering it
     /// reports the error).
     fn mentions_in(&self, text: &str, out: &mut Vec<Sym>) {
-        if let Ok(ast) = crate::expr::parse::parse_expr(text) {
+        if let Ok(ast) = parse_expr(text) {
             self.mentions_of(&ast, out);
         }
     }
 
     /// [`Cx::mentions_in`] on a parsed formula.
     fn mentions_of(&self, ast: &Ast, out: &mut Vec<Sym>) {
-        match &ast.kind {
-            AstKind::Num(_) => {}
-            AstKind::Name(n) => {
-                let defined = self.ns.names.get(n).filter(|n| match n.kind {
-                    Kind::ClaimVar => n.def.is_some(),
-                    k => DEFINED.contains(&k),
-                });
-                if let Some(n) = defined.filter(|n| !out.contains(&n.sym)) {
-                    out.push(n.sym);
-                }
+        ast.for_each_name(&mut |n| {
+            let defined = self.ns.names.get(n).filter(|n| match n.kind {
+                Kind::ClaimVar => n.def.is_some(),
+                k => DEFINED.contains(&k),
+            });
+            if let Some(n) = defined.filter(|n| !out.contains(&n.sym)) {
+                out.push(n.sym);
             }
-            AstKind::Neg(a) => self.mentions_of(a, out),
-            AstKind::Bin(_, a, b) => {
-                self.mentions_of(a, out);
-                self.mentions_of(b, out);
-            }
-            AstKind::Call { args, .. } => args.iter().for_each(|a| self.mentions_of(a, out)),
-        }
+        });
     }
 }
 
