@@ -11,7 +11,9 @@
 use crate::models::model_of;
 use aftc_core::program::Program;
 use aftc_core::rt::{Block, Model, SizeError};
-use aftc_core::sim::{FaultSource, Formation, Interrupt, Run, Settings, StopKind, simulate_with};
+use aftc_core::sim::{
+    FaultSource, Formation, Integrator, Interrupt, Run, Settings, StopKind, simulate_with,
+};
 use aftc_core::spec::Spec;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -122,6 +124,18 @@ impl CampaignSettings {
     /// The first setting out of range, or why the first run cannot be drawn.
     pub fn check(&self, spec: &Spec) -> Result<(), String> {
         self.check_ranges()?;
+        if spec.plant.states.is_empty() && spec.controller.states.is_empty() {
+            return Err(aftc_core::sim::SimError::NoStates(spec.name.clone()).to_string());
+        }
+        let pose = ["x0", "y0", "theta0"]
+            .iter()
+            .any(|p| spec.param_index(p).is_some());
+        if spec.faults.channels.is_empty() && !pose {
+            return Err(format!(
+                "`{}` has no fault channels and no initial pose (`x0`, `y0`, `theta0`) to draw: every run of a campaign would be the same run (use `aftc simulate`)",
+                spec.name
+            ));
+        }
         crate::simulate::check_mode(spec, self.mode.as_deref())?;
         draw_seed(&Lowered::new(spec)?, self, run_seed(self.seed, 0))
             .map(|_| ())
@@ -289,17 +303,13 @@ fn draw(
 
 /// Whether draw `d` starts with every bound's relative margin at least `initial_margin`.
 fn admissible(l: &Lowered<'_>, s: &CampaignSettings, d: &Draw) -> bool {
-    let first = CampaignSettings {
-        t_end: 1e-3,
-        ..s.clone()
+    let mut first = run_settings(l.spec, s, false);
+    // One step (at least the 1-ms switch grid): the initial state is checked and observed.
+    first.t_end = match first.integrator {
+        Integrator::Rk4 { dt } => dt.max(SWITCH_GRID),
+        Integrator::Dopri5 { .. } => SWITCH_GRID,
     };
-    run_draw(
-        l,
-        s.mode.as_deref(),
-        &run_settings(l.spec, &first, false),
-        d,
-    )
-    .is_ok_and(|r| {
+    run_draw(l, s.mode.as_deref(), &first, d).is_ok_and(|r| {
         r.summary
             .margins
             .iter()

@@ -205,6 +205,14 @@ fn flags_that_do_not_apply_and_values_out_of_range_are_usage_errors() {
         &["simulate", "--dt", "0.003"],
         "--dt 0.003: the output interval, 0.01 s, is 3.3333 steps",
     );
+    let tee = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../aftc-core/specs/tee2009.toml"
+    );
+    usage_error(
+        &["campaign", tee, "--runs", "2"],
+        "has no fault channels and no initial pose",
+    );
     usage_error(
         &["derive", "--function", "nosuch"],
         "no function `nosuch` is used by the spec (code is generated for the functions it uses: barrier, delta, ppf, signed)",

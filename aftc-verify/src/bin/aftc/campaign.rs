@@ -172,22 +172,26 @@ fn margins_figure(r: &Report) -> aftc_verify::report::plot::Figure {
             .collect()
     };
     let count = |f: &dyn Fn(&RunResult) -> bool| r.runs.iter().filter(|x| f(x)).count();
-    let unmeasured = count(&|x| x.worst_relative_margin.is_none());
-    let below = count(&|x| x.worst_relative_margin.is_some_and(|m| m < HISTOGRAM_FLOOR));
-    let mut notes = Vec::new();
-    if below > 0 {
-        let floor = format!("{HISTOGRAM_FLOOR}").replace('-', "−");
-        notes.push(format!("{below} below {floor} counted at {floor}"));
-    }
-    if unmeasured > 0 {
-        notes.push(format!("{unmeasured} without a margin"));
-    }
-    let failed = count(&|x| !x.kept);
-    let failed = match notes.is_empty() {
-        true => format!("failed ({failed} runs)"),
-        false => format!("failed ({failed} runs; {})", notes.join(", ")),
+    let label = |kept: bool, what: &str| {
+        let n = count(&|x| x.kept == kept);
+        let unmeasured = count(&|x| x.kept == kept && x.worst_relative_margin.is_none());
+        let below = count(&|x| {
+            x.kept == kept && x.worst_relative_margin.is_some_and(|m| m < HISTOGRAM_FLOOR)
+        });
+        let mut notes = Vec::new();
+        if below > 0 {
+            let floor = format!("{HISTOGRAM_FLOOR}").replace('-', "−");
+            notes.push(format!("{below} below {floor} counted at {floor}"));
+        }
+        if unmeasured > 0 {
+            notes.push(format!("{unmeasured} without a margin"));
+        }
+        match notes.is_empty() {
+            true => format!("{what} ({n} runs)"),
+            false => format!("{what} ({n} runs; {})", notes.join(", ")),
+        }
     };
-    let kept = format!("kept every constraint ({} runs)", count(&|x| x.kept));
+    let (kept, failed) = (label(true, "kept every constraint"), label(false, "failed"));
     stacked_histogram(
         &[
             (kept, of(true), Colour::robot(1)),
@@ -217,13 +221,17 @@ fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
         key(a).total_cmp(&key(b))
     });
     for w in worst.iter().take(5) {
+        let at = match w.worst_t {
+            Some(t) if w.worst_relative_margin.is_some() => {
+                format!("{} at t = {t:.3} s", w.worst_at)
+            }
+            _ => "no domain or bound measured".to_string(),
+        };
         say!(
-            "  run {:>4} seed {}: worst margin {} ({} at t = {:.3} s){}",
+            "  run {:>4} seed {}: worst margin {} ({at}){}",
             w.index,
             seed_text::format(w.seed),
             margin_text(w.worst_relative_margin),
-            w.worst_at,
-            w.worst_t.unwrap_or(f64::NAN),
             w.stop
                 .as_ref()
                 .map_or(String::new(), |x| format!("; stopped: {x}"))
