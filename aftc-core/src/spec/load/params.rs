@@ -174,8 +174,18 @@ impl Spec {
                     self.params[i].name, self.followers[f]
                 ))
             })?;
-            if let Some((_, msg)) = self.failed_requirement(&vals, f) {
-                return Err(OverrideError::Requirement(msg));
+            if let Some((k, msg)) = self.failed_requirement(&vals, f) {
+                let (line, _) = self.source.line_col(self.requires[k].span.start);
+                let by = match (mode, sets.is_empty()) {
+                    (Some(m), true) => format!(" with mode `{m}`"),
+                    (Some(m), false) => format!(" with mode `{m}` and the values set"),
+                    (None, false) => " with the values set".to_string(),
+                    (None, true) => String::new(),
+                };
+                return Err(OverrideError::Requirement(format!(
+                    "{msg}{by} (the requirement is at {}:{line})",
+                    self.source.file
+                )));
             }
             values.push(vals);
         }
