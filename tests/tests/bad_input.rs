@@ -128,7 +128,7 @@ fn a_set_of_an_unknown_name() {
     let e = s.param_table(None, &[("l_min".into(), 6.0)]).unwrap_err();
     assert!(
         matches!(e, OverrideError::Requirement(ref m) if m.contains("distance_range")
-            && m.contains("with the values set (the requirement is at li2023.toml (embedded):")),
+            && m.contains("with the values set (the requirement is at li2023.toml:74)")),
         "{e}"
     );
     let e = s.param_table(Some("fast"), &[]).unwrap_err();
