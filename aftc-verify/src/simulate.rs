@@ -405,7 +405,11 @@ pub fn run_variants(
                 }
                 None => (run(&mut progress), None),
             };
-            let run = run.map_err(|e| format!("{}: {e}", v.label))?;
+            // The variant is named where there are several (a sweep).
+            let run = run.map_err(|e| match alone {
+                true => e.to_string(),
+                false => format!("variant [{}]: {e}", v.label),
+            })?;
             let by_column = by_column.unwrap_or_else(|| by_column_of(&run.trace));
             let report = RunReport {
                 aftc_version: env!("CARGO_PKG_VERSION"),
