@@ -339,7 +339,7 @@ impl SpecReport {
     /// The terminal table, then each claim's details.
     pub fn table(&self) -> String {
         let mut out = format!(
-            "{:<7} {:<50} {:<13} {:<22} {:>8}  {}\n",
+            "{:<12} {:<50} {:<20} {:<22} {:>8}  {}\n",
             "eq", "claim", "status", "method", "ms", "evidence"
         );
         for c in &self.claims {
@@ -384,7 +384,7 @@ impl ClaimReport {
         let name = format!("{}{who}", trunc(&self.name, 50 - who.chars().count()));
         let mark = if meets(self) { "" } else { " (!)" };
         format!(
-            "{:<7} {:<50} {:<13} {:<22} {:>8.1}  {}",
+            "{:<12} {:<50} {:<20} {:<22} {:>8.1}  {}",
             format!("({})", self.eq),
             trunc(&name, 50),
             format!("{}{mark}", self.verdict.status.name()),
@@ -552,6 +552,14 @@ fn proof_summary(p: &claim::Proof) -> String {
     }
 }
 
+/// `, from: a; b` for the facts a proof used, or that it used none.
+fn from(facts: &[String]) -> String {
+    match facts.is_empty() {
+        true => " (no facts needed)".into(),
+        false => format!(", from: {}", facts.join("; ")),
+    }
+}
+
 fn proof_detail(p: &claim::Proof) -> String {
     use claim::Proof as P;
     match p {
@@ -559,9 +567,7 @@ fn proof_detail(p: &claim::Proof) -> String {
             "proven for every real value of: {} (a stronger claim)",
             replaced.join("; ")
         ),
-        P::Sign { piece, facts } => {
-            format!("sign analysis of the {piece}, from: {}", facts.join("; "))
-        }
+        P::Sign { piece, facts } => format!("sign analysis of the {piece}{}", from(facts)),
         P::FactProducts { products, facts } => {
             format!(
                 "a nonnegative combination of {products} products of: {}",
@@ -570,9 +576,9 @@ fn proof_detail(p: &claim::Proof) -> String {
         }
         P::QuadraticForm { y, minors, facts } => {
             format!(
-                "quadratic form in ({}), its {minors} principal minors >= 0 from: {}",
+                "quadratic form in ({}), its {minors} principal minors >= 0{}",
                 y.join(", "),
-                facts.join("; ")
+                from(facts)
             )
         }
         P::Certificate {

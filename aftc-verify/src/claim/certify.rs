@@ -210,7 +210,10 @@ impl Run<'_> {
             .flatten()
         {
             self.out.proofs.push(Proof::Sign {
-                piece: format!("margin term by term ({} terms)", m.terms.len()),
+                piece: match m.terms.len() {
+                    0 => "margin, identically 0 once expanded".to_string(),
+                    n => format!("margin term by term ({n} terms)"),
+                },
                 facts,
             });
             return Ok(Vec::new());
