@@ -205,12 +205,28 @@ impl Domain {
                     } else {
                         hi * c[k]
                     };
-                    // Rounding must not leave the interval; NaN ends give a NaN point.
+                    // Rounding must not leave the interval, as `contains` decides it (the
+                    // ends enclosed, rounded inward); NaN ends give a NaN point.
+                    let (lo, hi) = self.inner_ends(&x, k).unwrap_or((lo, hi));
                     if lo <= hi { t.clamp(lo, hi) } else { f64::NAN }
                 }
             };
         }
         x
+    }
+
+    /// The ends of variable `k` at the point `x` (its earlier coordinates set), enclosed and
+    /// rounded inward: the f64 values between them lie in its interval for certain. `None`
+    /// where an earlier coordinate is not a number.
+    fn inner_ends(&self, x: &[f64], k: usize) -> Option<(f64, f64)> {
+        let p: Vec<Interval> = x
+            .iter()
+            .take(k)
+            .map(|&v| Interval::point(v).ok())
+            .chain(std::iter::repeat_n(Some(Interval::ENTIRE), x.len() - k))
+            .collect::<Option<_>>()?;
+        let e = self.ends.eval_interval(&p);
+        Some((e[2 * k].hi(), e[2 * k + 1].lo()))
     }
 
     /// Whether the f64 point `x` lies in the domain, decided rigorously (every end and
