@@ -351,8 +351,10 @@ fn sigint_writes_a_complete_partial_run_and_exits_130() {
     assert_eq!(status.code(), Some(130));
     let s = json(&d.join("out/summary.json"));
     assert_eq!(s["stop"]["reason"], "interrupted");
+    // The run stops at the time it had reached when the signal came: at the earliest the
+    // instant whose progress line was read (8 s).
     let t = s["stop"]["t"].as_f64().unwrap();
-    assert!(t > 8.0 && t < 40.0, "{t}");
+    assert!((8.0..40.0).contains(&t), "{t}");
     let trace = std::fs::read_to_string(d.join("out/trace.csv")).unwrap();
     let width = trace.lines().next().unwrap().split(',').count();
     assert!(trace.ends_with('\n'));
