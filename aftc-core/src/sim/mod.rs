@@ -374,10 +374,7 @@ fn check_settings(s: &Settings, f: &Formation, params: &[Vec<f64>]) -> Result<()
         Integrator::Rk4 { dt } if !(dt > 0.0 && dt <= s.t_end) => bad(format!(
             "dt must be positive and at most t_end, found dt = {dt}"
         )),
-        Integrator::Rk4 { dt } if rk4_step_fits(dt, s.output).is_err() => bad(format!(
-            "dt = {dt}: {}",
-            rk4_step_fits(dt, s.output).unwrap_err()
-        )),
+
         Integrator::Dopri5 { rtol, atol, h_max } if !(rtol > 0.0 && atol > 0.0 && h_max > 0.0) => {
             bad(format!(
                 "tolerances and h_max must be positive, found rtol = {rtol}, atol = {atol}, h_max = {h_max}"
@@ -388,6 +385,9 @@ fn check_settings(s: &Settings, f: &Formation, params: &[Vec<f64>]) -> Result<()
             f.robots.len(),
             params.len()
         )),
-        _ => Ok(()),
+        Integrator::Rk4 { dt } => {
+            rk4_step_fits(dt, s.output).or_else(|e| bad(format!("dt = {dt}: {e}")))
+        }
+        Integrator::Dopri5 { .. } => Ok(()),
     }
 }
