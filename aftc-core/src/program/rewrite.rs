@@ -6,6 +6,8 @@
 //! - **Quotients after exact scaling**: `(2^k·a)/b` becomes `2^k·(a/b)`, which is the same
 //!   number (scaling by a power of two commutes with rounding) and shares `a/b` with its
 //!   other uses (`2·Δ/Φ` and `Δ/Φ`).
+//! - **Divisions by a power of two**: `a/2^k` becomes `2^-k·a`, the same number (both are
+//!   `a·2^-k` rounded once) for a multiplication instead of a division.
 //! - **Squares of products**: `x²·y²·z²` becomes `(x·y·z)²`: one square, not three.
 //! - **One fraction**: a user function's body, its calls of other user functions inlined,
 //!   becomes one quotient over the least common denominator of its fractions when that
@@ -15,7 +17,7 @@ use super::Output;
 use crate::expr::{Callee, FnId, Graph, Id, Node, Rat, Sym};
 use std::collections::{HashMap, HashSet};
 
-/// Applies the first two rewrites to expressions of one graph, remembering results.
+/// Applies the first three rewrites to expressions of one graph, remembering results.
 #[derive(Default)]
 pub struct Rewriter {
     memo: HashMap<Id, Id>,
@@ -56,10 +58,21 @@ fn power_of_two(r: &Rat) -> bool {
     one(r.numer()) && one(r.denom())
 }
 
+/// Whether a rational is `±2^k` for an integer `|k| <= 1000`, whose reciprocal is a
+/// normal `f64` (dividing by it is multiplying by its reciprocal, exactly).
+fn small_power_of_two(r: &Rat) -> bool {
+    let k = r.numer().bits().abs_diff(r.denom().bits());
+    power_of_two(r) && k <= 1000
+}
+
 /// One rewrite at the root of `id`, if one applies.
 fn local(g: &mut Graph, id: Id) -> Option<Id> {
     match g.node(id).clone() {
         Node::Div(a, b) => {
+            if let Some(r) = g.as_rat(b).filter(|r| small_power_of_two(r)) {
+                let reciprocal = g.rat(r.recip());
+                return Some(g.mul(reciprocal, a));
+            }
             let Node::Mul(c, x) = g.node(a).clone() else {
                 return None;
             };
@@ -305,4 +318,46 @@ pub fn user_calls(g: &Graph, id: Id) -> Vec<FnId> {
         todo.extend(g.children(x));
     }
     calls
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_bigint::BigInt;
+
+    /// A division by `±2^k` becomes the multiplication by its reciprocal, with the bits of
+    /// the division for every `x` (zeros, subnormals, infinities, NaN, the extremes, and
+    /// bit patterns across the range); other divisors, and powers of two whose reciprocal
+    /// is not a normal `f64`, stay divisions.
+    #[test]
+    fn divisions_by_powers_of_two_become_exact_multiplications() {
+        let mut g = Graph::new();
+        let x = g.var("x");
+        let rat = |n: BigInt, d: BigInt| Rat::new(n, d);
+        let one = || BigInt::from(1);
+        let divisors = [
+            (rat(BigInt::from(2), one()), true),
+            (rat(BigInt::from(-4), one()), true),
+            (rat(one(), BigInt::from(8)), true),
+            (rat(one() << 1000, one()), true),
+            (rat(BigInt::from(3), one()), false),
+            (rat(BigInt::from(2), BigInt::from(3)), false),
+            (rat(one() << 1100, one()), false),
+        ];
+        let mut xs = vec![0.0, -0.0, 1.0, -3.5, 5e-324, -2.2e-308, 1.7e308, f64::MAX];
+        xs.extend([f64::MIN_POSITIVE, f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+        xs.extend((0..2000u64).map(|i| f64::from_bits(i.wrapping_mul(0x9E37_79B9_7F4A_7C15))));
+        let sym = g.lookup("x").unwrap();
+        for (d, rewritten) in divisors {
+            let c = g.rat(d.clone());
+            let q = g.div(x, c);
+            let r = Rewriter::default().run(&mut g, q);
+            assert_eq!(matches!(g.node(r), Node::Mul(..)), rewritten, "x/{d}");
+            for &v in &xs {
+                let env = |s: Sym| (s == sym).then_some(v);
+                let (want, got) = (g.eval(q, &env), g.eval(r, &env));
+                assert_eq!(want.to_bits(), got.to_bits(), "x/{d} at x = {v:e}");
+            }
+        }
+    }
 }

@@ -204,6 +204,14 @@ pub struct Scratch {
     pub(super) lanes: [Vec<Lanes>; 4],
     /// Evaluations of a group in lanes done again by the scalar kernel, robot by robot.
     pub(super) scalar_fallbacks: usize,
+    /// Each lane group's own inputs in lanes; their fault inputs (from the regime on) are
+    /// for the regimes `fault_regimes` at `fault_t` (`None`: at any time).
+    pub(super) own_lanes: Vec<Lanes>,
+    /// The robots' regimes of the fault inputs in `own_lanes` (empty: not computed yet).
+    pub(super) fault_regimes: Vec<usize>,
+    /// The time of the fault inputs in `own_lanes`, seconds (`None`: they hold at any
+    /// time).
+    pub(super) fault_t: Option<f64>,
 }
 
 impl Scratch {
@@ -285,7 +293,7 @@ impl<'a> Loop<'a> {
         lanes: bool,
     ) -> Loop<'a> {
         let groups = if lanes {
-            lane_groups(formation, params, layout.export_states.is_some())
+            lane_groups(formation, params, layout)
         } else {
             (0..formation.robots.len()).map(Group::alone).collect()
         };
@@ -326,6 +334,9 @@ impl<'a> Loop<'a> {
                 lane(nc + np),
             ],
             scalar_fallbacks: 0,
+            own_lanes: Vec::new(),
+            fault_regimes: Vec::new(),
+            fault_t: None,
         }
     }
 

@@ -331,8 +331,9 @@ fn rk4_step<S: Scalar>(
     axpy(tmp, x, h, k3);
     stage(t1, tmp, k4)?;
     let (sixth, two) = (S::from(h / 6.0), S::from(2.0));
-    for i in 0..x.len() {
-        x[i] = x[i] + sixth * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
+    let ks = k1.iter().zip(k2.iter()).zip(k3.iter()).zip(k4.iter());
+    for (x, (((&a, &b), &c), &d)) in x.iter_mut().zip(ks) {
+        *x = *x + sixth * (a + two * b + two * c + d);
     }
     Ok(())
 }

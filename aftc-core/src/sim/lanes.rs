@@ -3,6 +3,7 @@
 //! stage to the next ([`Loop::lane_stage`]).
 
 use super::closed_loop::{Formation, Loop, Scratch, Stop, zero_if_finite};
+use super::layout::Layout;
 use crate::rt::{Kernel, LANES, Lanes};
 
 /// Robots evaluated together: one, or up to [`LANES`] in lanes (of one rank, unless every
@@ -17,9 +18,20 @@ pub(super) struct Group {
     /// The robot of each lane: the group's robots, then its first robot again in the
     /// unused lanes.
     pub(super) lane: [usize; LANES],
-    /// Where the leader of lane `i`'s robot is in the formation's state in lanes: its group
-    /// and lane (`None`: the reference, or a scalar group).
-    leaders: [Option<(usize, usize)>; LANES],
+    /// Where the lanes read each leader input (the layout's `leader_map`) when the exports
+    /// are plant states; empty for a scalar group, or when not every export is one.
+    leaders: Vec<LeaderLanes>,
+}
+
+/// Where the lanes of a group read one leader input: from their leader's state in the
+/// formation's state in lanes, or from the shared values where the leader is the reference.
+#[derive(Clone, Debug)]
+struct LeaderLanes {
+    /// Lane `i`'s leader's state value: its index in the formation's state in lanes seen
+    /// as `f64` values ([`Loop::to_lanes`]; 0 where the leader is the reference).
+    at: [usize; LANES],
+    /// Every bit set in the lanes whose leader is the reference, none in the others.
+    reference: Lanes,
 }
 
 impl Group {
@@ -29,7 +41,7 @@ impl Group {
             robots: vec![r],
             params: Vec::new(),
             lane: [r; LANES],
-            leaders: [None; LANES],
+            leaders: Vec::new(),
         }
     }
 }
@@ -40,10 +52,11 @@ fn rank(f: &Formation, r: usize) -> usize {
 }
 
 /// Robots of one rank in groups of up to [`LANES`], ranks in order; one rank for all
-/// when `flat` (the exports are states: no robot waits for its leader's kernel).
-pub(super) fn lane_groups(f: &Formation, params: &[Vec<f64>], flat: bool) -> Vec<Group> {
+/// when the exports are plant states (no robot waits for its leader's kernel).
+pub(super) fn lane_groups(f: &Formation, params: &[Vec<f64>], layout: &Layout) -> Vec<Group> {
+    let states = layout.export_states.as_deref();
     let ranks: Vec<usize> = (0..f.robots.len())
-        .map(|r| if flat { 1 } else { rank(f, r) })
+        .map(|r| if states.is_some() { 1 } else { rank(f, r) })
         .collect();
     let mut order: Vec<usize> = (0..f.robots.len()).collect();
     order.sort_by_key(|&r| ranks[r]);
@@ -68,7 +81,20 @@ pub(super) fn lane_groups(f: &Formation, params: &[Vec<f64>], flat: bool) -> Vec
         g.params = (0..np)
             .map(|k| Lanes::new(g.lane.map(|r| params[r][k])))
             .collect();
-        g.leaders = g.lane.map(|r| f.leader[r].map(|j| at[j]));
+        let n = layout.n_states();
+        g.leaders = states.map_or_else(Vec::new, |states| {
+            let leader = |r: usize| f.leader[r].map(|j| at[j]);
+            let lanes = |e: usize| LeaderLanes {
+                at: g
+                    .lane
+                    .map(|r| leader(r).map_or(0, |(h, i)| (h * n + states[e]) * LANES + i)),
+                reference: Lanes::new(g.lane.map(|r| match leader(r) {
+                    None => f64::from_bits(u64::MAX),
+                    Some(_) => 0.0,
+                })),
+            };
+            layout.leader_map.iter().map(|&e| lanes(e)).collect()
+        });
     }
     groups
 }
@@ -221,15 +247,18 @@ impl Loop<'_> {
         s: &mut Scratch,
     ) -> Result<bool, Stop> {
         self.shared(t, s)?;
-        let n = self.layout.n_states();
+        self.fault_lanes(t, regimes, s)?;
+        let (n, no) = (self.layout.n_states(), self.layout.n_own);
         let mut finite = true;
-        let [shared, own, _, out] = &mut s.lanes;
+        let [shared, _, _, out] = &mut s.lanes;
         let out = match kernel {
             Kernel::Rates => &mut out[..n + self.layout.n_exports],
             Kernel::Full => &mut out[..],
         };
-        for (g, (x, dx)) in self.groups.iter().zip(xl.chunks(n).zip(dxl.chunks_mut(n))) {
-            self.own_lanes(t, g, regimes, xl, &s.shared, &mut s.own, own)?;
+        for (h, g) in self.groups.iter().enumerate() {
+            let (x, dx) = (&xl[h * n..(h + 1) * n], &mut dxl[h * n..(h + 1) * n]);
+            let own = &mut s.own_lanes[h * no..(h + 1) * no];
+            self.own_lanes(t, g, xl, &s.shared, own);
             match kernel {
                 Kernel::Rates => {
                     self.model
@@ -295,36 +324,46 @@ impl Loop<'_> {
         Ok(lanes_finite(out))
     }
 
-    /// Group `g`'s own inputs in lanes at `t` with the formation's state in lanes `xl`: as
-    /// [`Loop::own_inputs`] gives them robot by robot (the fault regime and channels go
-    /// through the robots' rows `rows`).
-    #[allow(clippy::too_many_arguments)]
-    fn own_lanes(
-        &self,
-        t: f64,
-        g: &Group,
-        regimes: &[usize],
-        xl: &[Lanes],
-        shared: &[f64],
-        rows: &mut [Vec<f64>],
-        own: &mut [Lanes],
-    ) -> Result<(), Stop> {
-        let l = self.layout;
-        let (n, states) = (l.n_states(), l.export_states.as_deref().unwrap_or(&[]));
+    /// Group `g`'s own inputs in lanes `own` at `t` with the formation's state in lanes
+    /// `xl`, as [`Loop::own_inputs`] gives them robot by robot: `t` and the leader inputs
+    /// (from `xl` or the `shared` values) before the fault inputs, which
+    /// [`Loop::fault_lanes`] has written.
+    fn own_lanes(&self, t: f64, g: &Group, xl: &[Lanes], shared: &[f64], own: &mut [Lanes]) {
+        let flat: &[f64] = bytemuck::cast_slice(xl);
         own[0] = Lanes::splat(t);
-        for (o, &e) in own[1..].iter_mut().zip(&l.leader_map) {
-            *o = Lanes::new(g.leaders.map(|at| match at {
-                None => shared[e],
-                Some((h, j)) => xl[h * n + states[e]].as_array_ref()[j],
-            }));
+        let leaders = own[1..].iter_mut().zip(&g.leaders);
+        for ((o, l), &e) in leaders.zip(&self.layout.leader_map) {
+            let state = Lanes::new(l.at.map(|k| flat[k]));
+            *o = l.reference.blend(Lanes::splat(shared[e]), state);
         }
-        let at = 1 + l.leader_map.len();
-        for &r in &g.robots {
-            self.fault_inputs(t, r, regimes[r], &mut rows[r][at..])?;
+    }
+
+    /// Every lane group's fault inputs (its own inputs from the regime on) in lanes at `t`
+    /// into its own inputs in `s.own_lanes`, unless they are there already for `regimes`
+    /// (and for `t`, when some robot's channels are given by the fault source: in the
+    /// spec's regimes the kernel computes the channels, and the inputs do not depend on
+    /// `t`).
+    fn fault_lanes(&self, t: f64, regimes: &[usize], s: &mut Scratch) -> Result<(), Stop> {
+        if s.fault_regimes.iter().eq(regimes) && s.fault_t.is_none_or(|at| at == t) {
+            return Ok(());
         }
-        for (k, o) in own.iter_mut().enumerate().skip(at) {
-            *o = Lanes::new(g.lane.map(|r| rows[r][k]));
+        let (at, no) = (1 + self.layout.leader_map.len(), self.layout.n_own);
+        s.own_lanes.resize(self.groups.len() * no, Lanes::ZERO);
+        for (g, dst) in self.groups.iter().zip(s.own_lanes.chunks_mut(no)) {
+            for &r in &g.robots {
+                self.fault_inputs(t, r, regimes[r], &mut s.own[r][at..])?;
+            }
+            for (k, o) in dst.iter_mut().enumerate().skip(at) {
+                *o = Lanes::new(g.lane.map(|r| s.own[r][k]));
+            }
         }
+        let given = regimes
+            .iter()
+            .enumerate()
+            .any(|(r, &k)| self.faults.spec_regime(r, k).is_none());
+        s.fault_regimes.clear();
+        s.fault_regimes.extend_from_slice(regimes);
+        s.fault_t = given.then_some(t);
         Ok(())
     }
 }
@@ -368,8 +407,8 @@ mod tests {
 
     /// With the formation's state held in lanes, the rates-only stages and the full
     /// evaluation give the bits of the same evaluations in lanes on the robots' rows, and
-    /// leave the same outputs, whether the fault channels are the spec's or given; the
-    /// state goes into lanes and back unchanged.
+    /// leave the same outputs, whether the fault channels are the spec's or given (and
+    /// vary in time); the state goes into lanes and back unchanged.
     #[test]
     fn stages_on_the_state_in_lanes_are_the_stages_in_lanes() {
         let p = crate::sim::Paper::new();
@@ -389,11 +428,15 @@ mod tests {
             lp.to_lanes(&x, &mut xl);
             lp.from_lanes(&xl, &mut back);
             assert_eq!(bits(&back), bits(&x));
-            for t in [0.5, 0.5, 0.75] {
+            // Stage times repeat and return, and regimes change at a time: the fault inputs
+            // in lanes kept from one stage to the next are those of the stage's time and
+            // regimes.
+            for (t, k) in [(0.5, 1), (0.5, 1), (0.75, 1), (0.75, 0), (0.5, 0), (0.5, 1)] {
+                let regimes = vec![k; lp.robots()];
                 lp.stage(t, &regimes, &x, &mut dx, &mut s).unwrap();
                 lp.lane_stage(t, &regimes, &xl, &mut dxl, &mut s).unwrap();
                 lp.from_lanes(&dxl, &mut back);
-                assert_eq!(bits(&back), bits(&dx), "stage at {t}");
+                assert_eq!(bits(&back), bits(&dx), "stage at {t} in regime {k}");
             }
             lp.rhs(0.0, &regimes, &x, &mut dx, &mut s).unwrap();
             let full = s.full.clone();

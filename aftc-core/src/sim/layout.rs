@@ -19,6 +19,9 @@ pub struct Check {
     pub lo: usize,
     /// Output index of the upper end.
     pub hi: usize,
+    /// Where the value and the ends are among a robot's full kernel outputs (the
+    /// controller block's, then the plant block's).
+    pub full: [usize; 3],
 }
 
 impl Check {
@@ -26,8 +29,9 @@ impl Check {
     /// start.
     #[must_use]
     pub fn values(&self, s: &super::closed_loop::Scratch, r: usize) -> (f64, f64, f64) {
-        let v = |k| s.output(r, self.block, k);
-        (v(self.value), v(self.lo), v(self.hi))
+        let row = &s.full[r];
+        let [v, lo, hi] = self.full.map(|k| row[k]);
+        (v, lo, hi)
     }
 }
 
@@ -97,6 +101,10 @@ fn roles(p: &Program, b: Block, role: Role) -> Range<usize> {
 
 fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
     let outs = &p.block(b).outputs;
+    let at = match b {
+        Block::Plant => p.block(Block::Controller).outputs.len(),
+        _ => 0,
+    };
     outs.iter()
         .enumerate()
         .filter(|(_, o)| o.role == lo)
@@ -109,6 +117,7 @@ fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
                 value,
                 lo: k,
                 hi: up,
+                full: [value, k, up].map(|i| at + i),
             })
         })
         .collect()

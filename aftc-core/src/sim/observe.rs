@@ -391,12 +391,18 @@ impl<'a> Observer<'a> {
     pub fn observe(&mut self, t: f64, x: &[f64], s: &Scratch, row: bool) {
         let l = self.layout;
         let n = l.n_states();
-        let per_robot_margins = l.domains.len() + l.bounds.len();
-        for r in 0..self.robots.len() {
-            let checks = l.domains.iter().chain(l.bounds.iter());
-            for (k, c) in checks.enumerate() {
-                let m = &mut self.summary.margins[r * per_robot_margins + k];
-                margin(m, c, s, r, t, t >= self.transient);
+        let (per_robot_margins, after) = (l.domains.len() + l.bounds.len(), t >= self.transient);
+        let margins = self
+            .summary
+            .margins
+            .chunks_exact_mut(per_robot_margins.max(1));
+        for (ms, row) in margins.zip(&s.full) {
+            let (domains, bounds) = ms.split_at_mut(l.domains.len());
+            for (ms, checks) in [(domains, &l.domains), (bounds, &l.bounds)] {
+                for (m, c) in ms.iter_mut().zip(checks) {
+                    let [v, lo, hi] = c.full.map(|k| row[k]);
+                    record(m, v, lo, hi, t, after);
+                }
             }
         }
         if self.ranges {
