@@ -345,7 +345,12 @@ mod tests {
             (rat(one() << 1100, one()), false),
         ];
         let mut xs = vec![0.0, -0.0, 1.0, -3.5, 5e-324, -2.2e-308, 1.7e308, f64::MAX];
-        xs.extend([f64::MIN_POSITIVE, f64::INFINITY, f64::NEG_INFINITY, f64::NAN]);
+        xs.extend([
+            f64::MIN_POSITIVE,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ]);
         xs.extend((0..2000u64).map(|i| f64::from_bits(i.wrapping_mul(0x9E37_79B9_7F4A_7C15))));
         let sym = g.lookup("x").unwrap();
         for (d, rewritten) in divisors {
