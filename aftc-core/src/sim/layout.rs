@@ -11,27 +11,28 @@ use core::ops::Range;
 pub struct Check {
     /// The signal's name.
     pub name: String,
-    /// The block it is computed in.
-    pub block: Block,
-    /// Output index of the value.
+    /// Index of the value among a robot's full kernel outputs (the controller block's,
+    /// then the plant block's).
     pub value: usize,
-    /// Output index of the lower end.
+    /// Index of the lower end, as `value`.
     pub lo: usize,
-    /// Output index of the upper end.
+    /// Index of the upper end, as `value`.
     pub hi: usize,
-    /// Where the value and the ends are among a robot's full kernel outputs (the
-    /// controller block's, then the plant block's).
-    pub full: [usize; 3],
 }
 
 impl Check {
+    /// The value of the signal and the ends of its interval among a robot's full kernel
+    /// outputs `row`.
+    #[must_use]
+    pub fn values_in(&self, row: &[f64]) -> (f64, f64, f64) {
+        (row[self.value], row[self.lo], row[self.hi])
+    }
+
     /// Robot `r`'s value of the signal and the ends of its interval, as of the last step's
     /// start.
     #[must_use]
     pub fn values(&self, s: &super::closed_loop::Scratch, r: usize) -> (f64, f64, f64) {
-        let row = &s.full[r];
-        let [v, lo, hi] = self.full.map(|k| row[k]);
-        (v, lo, hi)
+        self.values_in(&s.full[r])
     }
 }
 
@@ -113,11 +114,9 @@ fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
             let up = p.output_index(b, &o.name, hi)?;
             Some(Check {
                 name: o.name.clone(),
-                block: b,
-                value,
-                lo: k,
-                hi: up,
-                full: [value, k, up].map(|i| at + i),
+                value: at + value,
+                lo: at + k,
+                hi: at + up,
             })
         })
         .collect()

@@ -374,7 +374,6 @@ fn check_settings(s: &Settings, f: &Formation, params: &[Vec<f64>]) -> Result<()
         Integrator::Rk4 { dt } if !(dt > 0.0 && dt <= s.t_end) => bad(format!(
             "dt must be positive and at most t_end, found dt = {dt}"
         )),
-
         Integrator::Dopri5 { rtol, atol, h_max } if !(rtol > 0.0 && atol > 0.0 && h_max > 0.0) => {
             bad(format!(
                 "tolerances and h_max must be positive, found rtol = {rtol}, atol = {atol}, h_max = {h_max}"

@@ -400,7 +400,7 @@ impl<'a> Observer<'a> {
             let (domains, bounds) = ms.split_at_mut(l.domains.len());
             for (ms, checks) in [(domains, &l.domains), (bounds, &l.bounds)] {
                 for (m, c) in ms.iter_mut().zip(checks) {
-                    let [v, lo, hi] = c.full.map(|k| row[k]);
+                    let (v, lo, hi) = c.values_in(row);
                     record(m, v, lo, hi, t, after);
                 }
             }
