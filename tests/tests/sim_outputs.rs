@@ -4,7 +4,11 @@
 //! step's extremes, an interrupted run keeps a complete partial trace, and a horizon that
 //! is never reached costs no memory up front.
 
-use aftc_core::sim::{Integrator, Interrupt, Run, Settings, StopKind, Watch, simulate};
+use aftc_core::program::Program;
+use aftc_core::sim::{
+    Formation, Integrator, Interrupt, Run, Settings, SpecFaults, StopKind, Watch, simulate,
+    simulate_with,
+};
 use aftc_core::spec::Spec;
 use aftc_tests::li2023;
 
@@ -169,4 +173,68 @@ fn an_interrupted_run_keeps_whole_rows_and_a_far_horizon_costs_nothing_up_front(
         (0.5, 0.5),
         "the time reached is where it stopped"
     );
+}
+
+/// A run in lanes that records no trace, envelope or ranges takes its margins from the
+/// outputs in lanes, four robots at a time; they are the margins it records from the
+/// robots' rows when it records ranges too: the same bits in every field, for the paper's
+/// four followers in one group and three in a partial one, through the transient, for a
+/// controller that breaks its bounds and one that leaves a domain and stops.
+#[test]
+fn margins_taken_in_lanes_are_the_margins_taken_from_the_rows() {
+    let spec = Spec::default_spec().unwrap();
+    let prog = Program::new(&spec).unwrap();
+    let faults = SpecFaults {
+        faults: &spec.faults,
+        model: &li2023::Model,
+    };
+    let all = Formation::from_spec(&spec);
+    let three = Formation {
+        robots: all.robots[..3].to_vec(),
+        leader: all.leader[..3].to_vec(),
+    };
+    for (mode, t_end) in [
+        (None, 100.0),
+        (Some("traditional"), 40.0),
+        (Some("corrected"), 40.0),
+    ] {
+        let params = spec.param_table(mode, &[]).unwrap().values;
+        for formation in [&all, &three] {
+            let run = |ranges: bool| {
+                let settings = Settings {
+                    t_end,
+                    lanes: true,
+                    trace: Vec::new(),
+                    envelope: Vec::new(),
+                    ranges,
+                    ..Settings::from_spec(&spec)
+                };
+                let params = &params[..formation.robots.len()];
+                simulate_with(
+                    &spec,
+                    &prog,
+                    &li2023::Model,
+                    formation,
+                    params,
+                    &faults,
+                    &settings,
+                    &mut |_| {},
+                )
+                .unwrap()
+            };
+            let (lanes, rows) = (run(false), run(true));
+            let at = format!("mode {mode:?}, robots {:?}", formation.robots);
+            assert_eq!(
+                format!("{:?}", lanes.stop),
+                format!("{:?}", rows.stop),
+                "{at}"
+            );
+            assert_eq!(
+                format!("{:?}", lanes.summary.margins),
+                format!("{:?}", rows.summary.margins),
+                "{at}"
+            );
+            assert!(lanes.summary.outputs.is_empty() && !rows.summary.outputs.is_empty());
+        }
+    }
 }

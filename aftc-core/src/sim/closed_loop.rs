@@ -197,9 +197,21 @@ pub struct Scratch {
     pub(super) own: Vec<Vec<f64>>,
     /// The robots' state rates, then their exports, at the current stage.
     out: Vec<Vec<f64>>,
-    /// The robots' full kernel outputs (as of the last step's start): the controller
-    /// block's outputs, then the plant block's.
+    /// The robots' full kernel outputs (as of the last step's start, when `in_rows`): the
+    /// controller block's outputs, then the plant block's.
     pub(super) full: Vec<Vec<f64>>,
+    /// Whether full evaluations in lanes also write `full` (else only `full_lanes`, and
+    /// `full` only where a check needs the robots' rows): `false` when nothing reads the
+    /// rows of the accepted steps (a run with no trace, envelope or ranges).
+    pub(super) keep_rows: bool,
+    /// Whether `full` holds the last full evaluation (`false`: only `full_lanes` does).
+    pub(super) in_rows: bool,
+    /// Each group's full kernel outputs in lanes at the last full evaluation on the
+    /// formation's state in lanes ([`Loop::lane_rhs`]): group `h`'s output `k` at
+    /// `h·m + k`, `m` the outputs per robot.
+    pub(super) full_lanes: Vec<Lanes>,
+    /// Each group's robots, in the order of its lanes.
+    pub(super) lane_robots: Vec<Vec<usize>>,
     /// Lane buffers: shared values, own inputs, state, outputs.
     pub(super) lanes: [Vec<Lanes>; 4],
     /// Evaluations of a group in lanes done again by the scalar kernel, robot by robot.
@@ -215,6 +227,14 @@ pub struct Scratch {
 }
 
 impl Scratch {
+    /// Each lane group's robots (in the order of its lanes) and its full kernel outputs
+    /// in lanes, as of the last full evaluation in lanes.
+    pub(super) fn lane_rows(&self) -> impl Iterator<Item = (&[usize], &[Lanes])> {
+        let m = self.full.first().map_or(0, Vec::len).max(1);
+        let rows = self.full_lanes.chunks_exact(m);
+        self.lane_robots.iter().map(Vec::as_slice).zip(rows)
+    }
+
     /// Robot `r`'s controller block outputs, as of the last step's start.
     #[must_use]
     pub fn ctrl(&self, r: usize) -> &[f64] {
@@ -327,6 +347,10 @@ impl<'a> Loop<'a> {
             own: vec![vec![0.0; l.n_own]; n],
             out: vec![vec![0.0; l.n_states() + l.n_exports]; n],
             full: vec![vec![0.0; nc + np]; n],
+            keep_rows: true,
+            in_rows: true,
+            full_lanes: vec![Lanes::ZERO; self.groups.len() * (nc + np)],
+            lane_robots: self.groups.iter().map(|g| g.robots.clone()).collect(),
             lanes: [
                 lane(l.n_shared),
                 lane(l.n_own),
@@ -524,6 +548,7 @@ impl<'a> Loop<'a> {
         s: &mut Scratch,
     ) -> Result<(), Stop> {
         self.shared(t, s)?;
+        s.in_rows = true;
         let n = self.layout.n_states();
         for g in &self.groups {
             for &r in &g.robots {

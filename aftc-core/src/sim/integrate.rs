@@ -96,6 +96,7 @@ pub fn run(
         regimes: vec![0; lp.robots()],
         evals: 0,
     };
+    st.s.keep_rows = obs.reads_rows();
     let mut x = vec![0.0; n];
     st.set_regimes(0.0);
     lp.init(0.0, &st.regimes, &mut x, &mut st.s)
@@ -151,7 +152,8 @@ pub fn run(
 /// The first bound the initial state violates, as a message.
 fn obs_initial_violation(obs: &mut Observer<'_>, x: &[f64], s: &Scratch) -> Option<String> {
     obs.observe(0.0, x, s, false);
-    let bad = obs.margins().iter().find(|m| !m.kept)?;
+    let margins = obs.margins();
+    let bad = margins.iter().find(|m| !m.kept)?;
     Some(format!(
         "robot {}: `{}` is outside its {} at t = 0 (margin {:.6})",
         bad.robot, bad.signal, bad.kind, bad.tightest.value

@@ -5,6 +5,7 @@
 use super::closed_loop::{Formation, Loop, Scratch, Stop, zero_if_finite};
 use super::layout::Layout;
 use crate::rt::{Kernel, LANES, Lanes};
+use wide::{CmpGt, CmpLt};
 
 /// Robots evaluated together: one, or up to [`LANES`] in lanes (of one rank, unless every
 /// export is a plant state).
@@ -13,9 +14,9 @@ pub(super) struct Group {
     /// The robots (indices), in formation order.
     pub(super) robots: Vec<usize>,
     /// Their parameters, lane `k` = robot `robots[k]` (empty for a scalar group); unused
-    /// lanes repeat the first robot.
+    /// lanes repeat the last robot.
     pub(super) params: Vec<Lanes>,
-    /// The robot of each lane: the group's robots, then its first robot again in the
+    /// The robot of each lane: the group's robots, then its last robot again in the
     /// unused lanes.
     pub(super) lane: [usize; LANES],
     /// Where the lanes read each leader input (the layout's `leader_map`) when the exports
@@ -171,7 +172,7 @@ impl Loop<'_> {
 
     /// The formation's state `x` (robots in formation order) in lanes: group `g`'s state
     /// value `k` at `xl[g·n + k]`, lane `i` from the group's robot `i` (and unused lanes
-    /// from its first robot).
+    /// from its last robot).
     pub fn to_lanes(&self, x: &[f64], xl: &mut [Lanes]) {
         let n = self.layout.n_states();
         for (g, dst) in self.groups.iter().zip(xl.chunks_mut(n)) {
@@ -209,7 +210,9 @@ impl Loop<'_> {
 
     /// [`Loop::rhs`] on the formation's state `x`, also in lanes as `xl`, with the rates in
     /// lanes `dxl` (only when [`Loop::lane_state_len`] is `Some`): the same bits, the same
-    /// outputs left in `s` and the same checks.
+    /// outputs left in `s` and the same checks. The outputs stay in lanes
+    /// (`Scratch::full_lanes`), and reach the robots' rows when `s` keeps rows or a check
+    /// stops the run; the domains are checked four robots at a time.
     ///
     /// # Errors
     /// [`Stop`] at the first non-finite state or output or domain violation (robots in
@@ -224,6 +227,11 @@ impl Loop<'_> {
         s: &mut Scratch,
     ) -> Result<(), Stop> {
         let finite = self.lane_eval(Kernel::Full, t, regimes, xl, dxl, s)? && lanes_finite(xl);
+        if finite && self.lane_domains_kept(s) {
+            return Ok(());
+        }
+        // Something stops the run: the robots' rows, checked in formation order.
+        self.rows_of_lanes(s);
         let n = self.layout.n_states();
         (0..self.robots()).try_for_each(|r| match finite {
             true => self.check_domains(t, r, s, false),
@@ -231,9 +239,38 @@ impl Loop<'_> {
         })
     }
 
+    /// Whether every robot keeps every domain in the full outputs in lanes (`s.full_lanes`),
+    /// all finite: `lo < value < hi`, as [`Loop::check_domains`] judges them.
+    fn lane_domains_kept(&self, s: &Scratch) -> bool {
+        let mut kept = Lanes::splat(f64::from_bits(u64::MAX));
+        for (_, out) in s.lane_rows() {
+            for c in &self.layout.domains {
+                let (v, lo, hi) = (out[c.value], out[c.lo], out[c.hi]);
+                kept &= v.cmp_gt(lo) & v.cmp_lt(hi);
+            }
+        }
+        kept.all()
+    }
+
+    /// The full outputs in lanes (`s.full_lanes`) into the robots' rows, unless they are
+    /// there.
+    fn rows_of_lanes(&self, s: &mut Scratch) {
+        if !s.in_rows {
+            for (g, out) in self
+                .groups
+                .iter()
+                .zip(s.full_lanes.chunks_exact(s.full[0].len()))
+            {
+                scatter(out, &g.robots, &mut s.full);
+            }
+            s.in_rows = true;
+        }
+    }
+
     /// Every group's `kernel` in lanes at `t` on the state in lanes `xl`, the rates into
-    /// `dxl`; the full kernel's outputs also into each robot's row of `s` (the scalar
-    /// kernel's where a lane is not finite: [`Loop::kernel_in_lanes`]), and whether they
+    /// `dxl`; the full kernel's outputs also into `s.full_lanes`, and into each robot's row
+    /// of `s` when it keeps rows (the scalar kernel's where a lane is not finite:
+    /// [`Loop::kernel_in_lanes`]), and whether they
     /// are all finite (`true` for the rates-only kernel, unchecked: a rate that is not
     /// finite makes the step's state not finite, and the integrator takes that step again
     /// on the robots' rows).
@@ -249,31 +286,35 @@ impl Loop<'_> {
         self.shared(t, s)?;
         self.fault_lanes(t, regimes, s)?;
         let (n, no) = (self.layout.n_states(), self.layout.n_own);
+        let nf = s.full[0].len();
         let mut finite = true;
-        let [shared, _, _, out] = &mut s.lanes;
-        let out = match kernel {
-            Kernel::Rates => &mut out[..n + self.layout.n_exports],
-            Kernel::Full => &mut out[..],
-        };
+        let [shared, _, _, rates] = &mut s.lanes;
         for (h, g) in self.groups.iter().enumerate() {
             let (x, dx) = (&xl[h * n..(h + 1) * n], &mut dxl[h * n..(h + 1) * n]);
             let own = &mut s.own_lanes[h * no..(h + 1) * no];
             self.own_lanes(t, g, xl, &s.shared, own);
             match kernel {
                 Kernel::Rates => {
+                    let out = &mut rates[..n + self.layout.n_exports];
                     self.model
                         .robot_lanes(kernel, &g.params, shared, own, x, out)
                         .map_err(|e| self.model_error(t, g.robots[0], e))?;
                     dx.copy_from_slice(&out[..n]);
                 }
                 Kernel::Full => {
+                    let out = &mut s.full_lanes[h * nf..(h + 1) * nf];
                     let fallbacks = &mut s.scalar_fallbacks;
                     let shared = (s.shared.as_slice(), shared.as_slice());
                     finite &= self.kernel_in_lanes(kernel, t, g, shared, own, x, out, fallbacks)?;
-                    scatter(out, &g.robots, &mut s.full);
+                    if s.keep_rows {
+                        scatter(out, &g.robots, &mut s.full);
+                    }
                     self.rates_of_full(s.n_ctrl_out, out, dx);
                 }
             }
+        }
+        if kernel == Kernel::Full {
+            s.in_rows = s.keep_rows;
         }
         Ok(finite)
     }
@@ -539,6 +580,56 @@ mod tests {
             lanes.from_lanes(&dxl, &mut back);
             assert_eq!(bits(&back), bits(&want), "{state} = {value}: full in lanes");
             assert_eq!(full(&sl), full(&ss), "{state} = {value}: outputs");
+        }
+    }
+
+    /// A robot that has left a domain with finite outputs (a robot moved 3 m, which takes
+    /// it or its follower past the barrier, finite there: it is rational) stops the full
+    /// evaluation on the state in lanes where it stops the robots evaluated one by one (the
+    /// same robot and signal, the value within the lanes' last bits), and leaves the
+    /// robots' rows of outputs in lanes, whether the accepted steps keep rows or not.
+    #[test]
+    fn a_domain_left_with_finite_outputs_stops_the_lanes_where_it_stops_the_scalar_path() {
+        let p = crate::sim::Paper::new();
+        let faults = p.faults();
+        let lp = |lanes| Loop::new(&p.model, &p.layout, &p.formation, &p.params, &faults, lanes);
+        let (scalar, lanes) = (lp(false), lp(true));
+        let ns = p.layout.n_states();
+        let n = scalar.robots() * ns;
+        let regimes = vec![1; scalar.robots()];
+        let mut x0 = vec![0.0; n];
+        scalar
+            .init(0.0, &regimes, &mut x0, &mut scalar.scratch())
+            .unwrap();
+        let at = p.layout.state_names.iter().position(|s| s == "x").unwrap();
+        let value = |s: &Stop| match s.kind {
+            StopKind::LeftDomain { value, .. } => value,
+            _ => panic!("expected a domain left: {s}"),
+        };
+        for (robot, shift) in [(1, 3.0), (3, -3.0), (2, 3.0)] {
+            let mut x = x0.clone();
+            x[robot * ns + at] += shift;
+            let (mut dx, mut ss) = (vec![0.0; n], scalar.scratch());
+            let want = scalar.rhs(0.0, &regimes, &x, &mut dx, &mut ss).unwrap_err();
+            let m = lanes.lane_state_len().unwrap();
+            let mut xl = vec![Lanes::ZERO; m];
+            lanes.to_lanes(&x, &mut xl);
+            let stop = |keep_rows: bool| {
+                let (mut s, mut dxl) = (lanes.scratch(), vec![Lanes::ZERO; m]);
+                s.keep_rows = keep_rows;
+                let stop = lanes.lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut s);
+                let rows: Vec<Vec<u64>> = s.full.iter().map(|r| bits(r)).collect();
+                (stop.unwrap_err(), rows)
+            };
+            let ((kept, kept_rows), (got, rows)) = (stop(true), stop(false));
+            assert_eq!(format!("{got:?}"), format!("{kept:?}"), "robot {robot}");
+            assert_eq!(rows, kept_rows, "robot {robot}: rows");
+            assert_eq!(
+                (got.robot, &got.signal),
+                (want.robot, &want.signal),
+                "{got}"
+            );
+            assert!((value(&got) - value(&want)).abs() <= 1e-12 * value(&want).abs());
         }
     }
 

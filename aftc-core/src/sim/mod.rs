@@ -20,6 +20,7 @@
 mod closed_loop;
 mod faults;
 mod integrate;
+mod lane_margins;
 mod lanes;
 mod layout;
 mod observe;

@@ -4,6 +4,7 @@
 //! accepted step and at the evaluation that stopped the run.
 
 use super::closed_loop::{Scratch, Stop, StopKind};
+use super::lane_margins::LaneMargins;
 use super::layout::{Check, Layout, Source};
 use crate::rt::Block;
 use std::io::Write;
@@ -229,6 +230,8 @@ impl Envelope {
 pub struct Observer<'a> {
     layout: &'a Layout,
     robots: &'a [u32],
+    /// Each robot's checks, in the order of its margins: the domains, then the bounds.
+    checks: Vec<Check>,
     sources: Vec<RobotSource>,
     /// Where the envelope's values come from (per robot, in column order).
     fast: Vec<RobotSource>,
@@ -247,8 +250,11 @@ pub struct Observer<'a> {
     trace: Trace,
     /// The envelope so far, one bin per row of the trace.
     envelope: Envelope,
-    /// The summary so far: its margins (the ranges are in `ranged`).
+    /// The summary so far: its margins (the ranges are in `ranged`; the records taken in
+    /// lanes are in `lanes`, until they are written into the margins).
     summary: Summary,
+    /// The margins' records taken four robots at a time, from full outputs in lanes.
+    lanes: LaneMargins,
 }
 
 fn range(name: &str, robot: u32) -> Range {
@@ -357,6 +363,12 @@ impl<'a> Observer<'a> {
         Ok(Observer {
             layout,
             robots,
+            checks: layout
+                .domains
+                .iter()
+                .chain(&layout.bounds)
+                .cloned()
+                .collect(),
             sources,
             fast: Vec::new(),
             bin: Vec::new(),
@@ -370,6 +382,7 @@ impl<'a> Observer<'a> {
             },
             envelope: Envelope::default(),
             summary,
+            lanes: LaneMargins::default(),
         })
     }
 
@@ -386,24 +399,23 @@ impl<'a> Observer<'a> {
         Ok(self)
     }
 
+    /// Whether recording reads the robots' rows of outputs and states (a trace, an
+    /// envelope or ranges), not only the margins, which it can take from outputs in lanes.
+    pub(super) fn reads_rows(&self) -> bool {
+        self.ranges || !self.sources.is_empty() || !self.fast.is_empty()
+    }
+
     /// Records the state `x` at `t` (with `s` evaluated there); `row` adds a trace row
     /// and closes the envelope's bin.
     pub fn observe(&mut self, t: f64, x: &[f64], s: &Scratch, row: bool) {
         let l = self.layout;
         let n = l.n_states();
-        let (per_robot_margins, after) = (l.domains.len() + l.bounds.len(), t >= self.transient);
-        let margins = self
-            .summary
-            .margins
-            .chunks_exact_mut(per_robot_margins.max(1));
-        for (ms, row) in margins.zip(&s.full) {
-            let (domains, bounds) = ms.split_at_mut(l.domains.len());
-            for (ms, checks) in [(domains, &l.domains), (bounds, &l.bounds)] {
-                for (m, c) in ms.iter_mut().zip(checks) {
-                    let (v, lo, hi) = c.values_in(row);
-                    record(m, v, lo, hi, t, after);
-                }
-            }
+        let after = t >= self.transient;
+        if s.in_rows {
+            self.margins_in_rows(t, s, after);
+        } else {
+            let margins = &mut self.summary.margins;
+            self.lanes.record(margins, &self.checks, s, (t, after));
         }
         if self.ranges {
             let no = l.n_outputs;
@@ -425,6 +437,23 @@ impl<'a> Observer<'a> {
         }
     }
 
+    /// Records the margins at `t` from the robots' rows of `s`.
+    fn margins_in_rows(&mut self, t: f64, s: &Scratch, after: bool) {
+        self.lanes.sync(&mut self.summary.margins);
+        let per_robot = self.checks.len().max(1);
+        for (ms, row) in self
+            .summary
+            .margins
+            .chunks_exact_mut(per_robot)
+            .zip(&s.full)
+        {
+            for (m, c) in ms.iter_mut().zip(&self.checks) {
+                let (v, lo, hi) = c.values_in(row);
+                record(m, v, lo, hi, t, after);
+            }
+        }
+    }
+
     /// The trace and the envelope so far.
     #[must_use]
     pub fn recorded(&self) -> (&Trace, &Envelope) {
@@ -433,8 +462,10 @@ impl<'a> Observer<'a> {
 
     /// The margins so far, per robot (domains, then bounds).
     #[must_use]
-    pub fn margins(&self) -> &[Margin] {
-        &self.summary.margins
+    pub fn margins(&self) -> Vec<Margin> {
+        let mut margins = self.summary.margins.clone();
+        self.lanes.write(&mut margins);
+        margins
     }
 
     /// What was recorded: the trace, the envelope and the summary.
@@ -448,6 +479,7 @@ impl<'a> Observer<'a> {
         for (i, r) in self.summary.states.iter_mut().enumerate() {
             self.ranged.write(i / nc * per + no + i % nc, r);
         }
+        self.lanes.write(&mut self.summary.margins);
         (self.trace, self.envelope, self.summary)
     }
 
@@ -469,11 +501,10 @@ impl<'a> Observer<'a> {
         let Some(r) = self.robots.iter().position(|&x| x == stop.robot) else {
             return;
         };
-        let l = self.layout;
-        let per_robot_margins = l.domains.len() + l.bounds.len();
-        let checks = l.domains.iter().chain(l.bounds.iter());
-        for (k, c) in checks.enumerate() {
-            let m = &mut self.summary.margins[r * per_robot_margins + k];
+        self.lanes.sync(&mut self.summary.margins);
+        let per_robot = self.checks.len();
+        for (k, c) in self.checks.iter().enumerate() {
+            let m = &mut self.summary.margins[r * per_robot + k];
             let own = c.name == stop.signal && m.kind == "domain";
             match stop.kind {
                 StopKind::LeftDomain { value, lo, hi } if own => {
@@ -542,7 +573,7 @@ fn margin(m: &mut Margin, c: &Check, s: &Scratch, r: usize, t: f64, after: bool)
 }
 
 /// Records the value `v` of a signal that must stay in `(lo, hi)` at `t`.
-fn record(m: &mut Margin, v: f64, lo: f64, hi: f64, t: f64, after: bool) {
+pub(super) fn record(m: &mut Margin, v: f64, lo: f64, hi: f64, t: f64, after: bool) {
     let d = (v - lo).min(hi - v);
     if d.is_nan() || d <= 0.0 {
         m.kept = false;
