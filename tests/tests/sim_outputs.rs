@@ -175,13 +175,15 @@ fn an_interrupted_run_keeps_whole_rows_and_a_far_horizon_costs_nothing_up_front(
     );
 }
 
-/// A run in lanes that records no trace, envelope or ranges takes its margins from the
-/// outputs in lanes, four robots at a time; they are the margins it records from the
-/// robots' rows when it records ranges too: the same bits in every field, for the paper's
-/// four followers in one group and three in a partial one, through the transient, for a
-/// controller that breaks its bounds and one that leaves a domain and stops.
+/// A run in lanes that records no trace, envelope or ranges keeps its full outputs in lanes
+/// only (the robots' rows are written where a check stops the run); its margins and stop
+/// are those of the same run recording ranges, which keeps the rows: the same bits in every
+/// field, for the paper's four followers in one group and three in a partial one, through
+/// the transient, for a controller that breaks its bounds and one that leaves a domain and
+/// stops. (That the margins taken in lanes are those taken robot by robot is a unit test of
+/// `sim::lane_margins`.)
 #[test]
-fn margins_taken_in_lanes_are_the_margins_taken_from_the_rows() {
+fn a_run_that_keeps_no_rows_has_the_margins_of_one_that_does() {
     let spec = Spec::default_spec().unwrap();
     let prog = Program::new(&spec).unwrap();
     let faults = SpecFaults {

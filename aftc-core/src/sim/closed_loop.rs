@@ -206,6 +206,9 @@ pub struct Scratch {
     pub(super) keep_rows: bool,
     /// Whether `full` holds the last full evaluation (`false`: only `full_lanes` does).
     pub(super) in_rows: bool,
+    /// Whether `full_lanes` holds the last full evaluation (it was on the formation's state
+    /// in lanes).
+    pub(super) in_lanes: bool,
     /// Each group's full kernel outputs in lanes at the last full evaluation on the
     /// formation's state in lanes ([`Loop::lane_rhs`]): group `h`'s output `k` at
     /// `h·m + k`, `m` the outputs per robot.
@@ -349,6 +352,7 @@ impl<'a> Loop<'a> {
             full: vec![vec![0.0; nc + np]; n],
             keep_rows: true,
             in_rows: true,
+            in_lanes: false,
             full_lanes: vec![Lanes::ZERO; self.groups.len() * (nc + np)],
             lane_robots: self.groups.iter().map(|g| g.robots.clone()).collect(),
             lanes: [
@@ -548,7 +552,7 @@ impl<'a> Loop<'a> {
         s: &mut Scratch,
     ) -> Result<(), Stop> {
         self.shared(t, s)?;
-        s.in_rows = true;
+        (s.in_rows, s.in_lanes) = (true, false);
         let n = self.layout.n_states();
         for g in &self.groups {
             for &r in &g.robots {

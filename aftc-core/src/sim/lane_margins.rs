@@ -192,4 +192,79 @@ mod tests {
         store(&slot, &mut margins, &[2, 1], 1, 0);
         assert_eq!(format!("{margins:?}"), before);
     }
+
+    /// Scratch holding the full outputs in lanes of one partial group of three robots:
+    /// per robot, two checks of three outputs each (value, lower end, upper end).
+    fn scratch(rows: &[[f64; 6]; 3]) -> Scratch {
+        let lane = |k: usize| Lanes::new(std::array::from_fn(|i| rows[i.min(2)][k]));
+        let mut s = Scratch::default();
+        s.full = rows.iter().map(|r| r.to_vec()).collect();
+        s.full_lanes = (0..6).map(lane).collect();
+        s.lane_robots = vec![vec![0, 1, 2]];
+        s
+    }
+
+    /// Over 400 records of draws that tighten, tie, break and recover, before and after the
+    /// transient, some taken from the rows in between, the margins recorded in lanes are
+    /// the margins recorded robot by robot, to the bit, whenever they are read.
+    #[test]
+    fn margins_recorded_in_lanes_are_those_recorded_robot_by_robot() {
+        let checks = [0, 3].map(|at| Check {
+            name: format!("c{at}"),
+            value: at,
+            lo: at + 1,
+            hi: at + 2,
+        });
+        let start: Vec<Margin> = (0..6).map(|k| margin(k / 2 + 1)).collect();
+        let (mut want, mut got) = (start.clone(), start);
+        let mut lanes = LaneMargins::default();
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut draw = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut last = [[0.0; 6]; 3];
+        for step in 0..400 {
+            let t = 0.01 * f64::from(step);
+            let mut rows = [[0.0; 6]; 3];
+            for (r, row) in rows.iter_mut().enumerate() {
+                for k in [0, 3] {
+                    // Inside (0, 1) on a narrowing range, now and then the last value, and
+                    // for the first robot's first check now and then outside.
+                    row[k] = match draw() {
+                        u if u < 0.1 => last[r][k],
+                        u if u < 0.12 && r + k == 0 => 1.5 * draw() - 0.25,
+                        _ => 0.05 + 0.9 * draw() * (1.0 - t / 5.0).max(0.1),
+                    };
+                    (row[k + 1], row[k + 2]) = (0.0, 1.0);
+                }
+            }
+            last = rows;
+            let (s, after) = (scratch(&rows), t >= 2.0);
+            for (r, row) in rows.iter().enumerate() {
+                for (k, c) in checks.iter().enumerate() {
+                    let (v, lo, hi) = c.values_in(row);
+                    record(&mut want[r * 2 + k], v, lo, hi, t, after);
+                }
+            }
+            if step % 37 == 36 {
+                // A step recorded from the rows.
+                lanes.sync(&mut got);
+                for (r, row) in rows.iter().enumerate() {
+                    for (k, c) in checks.iter().enumerate() {
+                        let (v, lo, hi) = c.values_in(row);
+                        record(&mut got[r * 2 + k], v, lo, hi, t, after);
+                    }
+                }
+            } else {
+                lanes.record(&mut got, &checks, &s, (t, after));
+            }
+            let mut read = got.clone();
+            lanes.write(&mut read);
+            assert_eq!(format!("{read:?}"), format!("{want:?}"), "step {step}");
+        }
+        assert!(want.iter().any(|m| !m.kept) && want.iter().any(|m| m.kept));
+    }
 }

@@ -314,7 +314,7 @@ impl Loop<'_> {
             }
         }
         if kernel == Kernel::Full {
-            s.in_rows = s.keep_rows;
+            (s.in_rows, s.in_lanes) = (s.keep_rows, true);
         }
         Ok(finite)
     }

@@ -411,7 +411,7 @@ impl<'a> Observer<'a> {
         let l = self.layout;
         let n = l.n_states();
         let after = t >= self.transient;
-        if s.in_rows {
+        if !s.in_lanes {
             self.margins_in_rows(t, s, after);
         } else {
             let margins = &mut self.summary.margins;
