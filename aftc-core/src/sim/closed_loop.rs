@@ -211,7 +211,8 @@ pub struct Scratch {
     pub(super) in_lanes: bool,
     /// Each group's full kernel outputs in lanes at the last full evaluation on the
     /// formation's state in lanes ([`Loop::lane_rhs`]): group `h`'s output `k` at
-    /// `h·m + k`, `m` the outputs per robot.
+    /// `h·m + k`, `m` the outputs per robot (empty when the loop cannot keep the state in
+    /// lanes).
     pub(super) full_lanes: Vec<Lanes>,
     /// Each group's robots, in the order of its lanes.
     pub(super) lane_robots: Vec<Vec<usize>>,
@@ -353,7 +354,11 @@ impl<'a> Loop<'a> {
             keep_rows: true,
             in_rows: true,
             in_lanes: false,
-            full_lanes: vec![Lanes::ZERO; self.groups.len() * (nc + np)],
+            full_lanes: vec![
+                Lanes::ZERO;
+                self.lane_state_len()
+                    .map_or(0, |_| self.groups.len() * (nc + np))
+            ],
             lane_robots: self.groups.iter().map(|g| g.robots.clone()).collect(),
             lanes: [
                 lane(l.n_shared),

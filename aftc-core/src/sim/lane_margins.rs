@@ -91,14 +91,25 @@ impl LaneMargins {
         }
     }
 
-    /// Writes the records in lanes into `margins`, with the largest |values| folded in.
-    pub(super) fn write(&self, margins: &mut [Margin]) {
-        let nc = self.tops.len() / self.robots.len().max(1);
+    /// Checks per robot.
+    fn checks(&self) -> usize {
+        self.tops.len() / self.robots.len().max(1)
+    }
+
+    /// Every slot into `margins`, when the slots are ahead of them.
+    fn store_ahead(&self, margins: &mut [Margin]) {
+        let nc = self.checks();
         if self.ahead {
             for (at, slot) in self.slots.iter().enumerate() {
                 store(slot, margins, &self.robots[at / nc], nc, at % nc);
             }
         }
+    }
+
+    /// Writes the records in lanes into `margins`, with the largest |values| folded in.
+    pub(super) fn write(&self, margins: &mut [Margin]) {
+        self.store_ahead(margins);
+        let nc = self.checks();
         for (at, top) in self.tops.iter().enumerate() {
             for (&r, &top) in self.robots[at / nc].iter().zip(top.as_array_ref()) {
                 let m = &mut margins[r * nc + at % nc];
@@ -113,13 +124,8 @@ impl LaneMargins {
     /// Writes the records in lanes into `margins`, which are then ahead (the largest
     /// |values| stay in lanes: they are folded in by [`LaneMargins::write`]).
     pub(super) fn sync(&mut self, margins: &mut [Margin]) {
-        if self.ahead {
-            let nc = self.tops.len() / self.robots.len().max(1);
-            for (at, slot) in self.slots.iter().enumerate() {
-                store(slot, margins, &self.robots[at / nc], nc, at % nc);
-            }
-            self.ahead = false;
-        }
+        self.store_ahead(margins);
+        self.ahead = false;
     }
 }
 

@@ -446,6 +446,14 @@ mod tests {
         v.iter().map(|v| v.to_bits()).collect()
     }
 
+    /// Every robot's regime 1, and the formation's initial state at t = 0 in them.
+    fn start(lp: &Loop<'_>) -> (Vec<usize>, Vec<f64>) {
+        let regimes = vec![1; lp.robots()];
+        let mut x0 = vec![0.0; lp.robots() * lp.layout.n_states()];
+        lp.init(0.0, &regimes, &mut x0, &mut lp.scratch()).unwrap();
+        (regimes, x0)
+    }
+
     /// With the formation's state held in lanes, the rates-only stages and the full
     /// evaluation give the bits of the same evaluations in lanes on the robots' rows, and
     /// leave the same outputs, whether the fault channels are the spec's or given (and
@@ -503,12 +511,8 @@ mod tests {
             .position(|q| q.name == "F_amp")
             .unwrap();
         let healthy = Loop::new(&p.model, &p.layout, &p.formation, &p.params, &faults, false);
-        let n = healthy.robots() * p.layout.n_states();
-        let (mut x0, mut dx) = (vec![0.0; n], vec![0.0; n]);
-        let regimes = vec![1; healthy.robots()];
-        healthy
-            .init(0.0, &regimes, &mut x0, &mut healthy.scratch())
-            .unwrap();
+        let (regimes, x0) = start(&healthy);
+        let mut dx = vec![0.0; x0.len()];
         let robot = 2;
         let state = robot * p.layout.n_states() + 9;
         for broken_param in [false, true] {
@@ -550,11 +554,7 @@ mod tests {
         let ns = p.layout.n_states();
         let n = scalar.robots() * ns;
         let at = |name: &str| p.layout.state_names.iter().position(|s| s == name).unwrap();
-        let regimes = vec![1; scalar.robots()];
-        let mut x0 = vec![0.0; n];
-        scalar
-            .init(0.0, &regimes, &mut x0, &mut scalar.scratch())
-            .unwrap();
+        let (regimes, x0) = start(&scalar);
         for (robot, state, value) in [(0, "theta", 1e9), (2, "v", 100.0)] {
             let mut x = x0.clone();
             x[robot * ns + at(state)] = value;
@@ -596,11 +596,7 @@ mod tests {
         let (scalar, lanes) = (lp(false), lp(true));
         let ns = p.layout.n_states();
         let n = scalar.robots() * ns;
-        let regimes = vec![1; scalar.robots()];
-        let mut x0 = vec![0.0; n];
-        scalar
-            .init(0.0, &regimes, &mut x0, &mut scalar.scratch())
-            .unwrap();
+        let (regimes, x0) = start(&scalar);
         let at = p.layout.state_names.iter().position(|s| s == "x").unwrap();
         let value = |s: &Stop| match s.kind {
             StopKind::LeftDomain { value, .. } => value,
