@@ -180,8 +180,11 @@ fn an_interrupted_run_keeps_whole_rows_and_a_far_horizon_costs_nothing_up_front(
 /// are those of the same run recording ranges, which keeps the rows: the same bits in every
 /// field, for the paper's four followers in one group and three in a partial one, through
 /// the transient, for a controller that breaks its bounds and one that leaves a domain and
-/// stops. (That the margins taken in lanes are those taken robot by robot is a unit test of
-/// `sim::lane_margins`.)
+/// stops, and for one whose steps are taken again on the rows (robot 2's heading starts at
+/// 10⁹ rad, outside `wide`'s accurate domain). The state reached is the same too: without
+/// rows kept, the rows follow the state in lanes only where a step is taken again on them
+/// and at the end. (That the margins taken in lanes are those taken robot by robot is a
+/// unit test of `sim::lane_margins`.)
 #[test]
 fn a_run_that_keeps_no_rows_has_the_margins_of_one_that_does() {
     let spec = Spec::default_spec().unwrap();
@@ -195,12 +198,14 @@ fn a_run_that_keeps_no_rows_has_the_margins_of_one_that_does() {
         robots: all.robots[..3].to_vec(),
         leader: all.leader[..3].to_vec(),
     };
-    for (mode, t_end) in [
-        (None, 100.0),
-        (Some("traditional"), 40.0),
-        (Some("corrected"), 40.0),
+    let far = [("theta0@2".to_string(), 1e9)];
+    for (mode, sets, t_end) in [
+        (None, &[][..], 100.0),
+        (Some("traditional"), &[], 40.0),
+        (Some("corrected"), &[], 40.0),
+        (None, &far, 2.0),
     ] {
-        let params = spec.param_table(mode, &[]).unwrap().values;
+        let params = spec.param_table(mode, sets).unwrap().values;
         for formation in [&all, &three] {
             let run = |ranges: bool| {
                 let settings = Settings {
@@ -225,7 +230,12 @@ fn a_run_that_keeps_no_rows_has_the_margins_of_one_that_does() {
                 .unwrap()
             };
             let (lanes, rows) = (run(false), run(true));
-            let at = format!("mode {mode:?}, robots {:?}", formation.robots);
+            let at = format!("mode {mode:?}, {sets:?}, robots {:?}", formation.robots);
+            let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&lanes.x), bits(&rows.x), "{at}");
+            let steps = |r: &Run| (r.t.to_bits(), r.steps, r.steps_retaken);
+            assert_eq!(steps(&lanes), steps(&rows), "{at}");
+            assert!(sets.is_empty() || lanes.steps_retaken > 0, "{at}");
             assert_eq!(
                 format!("{:?}", lanes.stop),
                 format!("{:?}", rows.stop),

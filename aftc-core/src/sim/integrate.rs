@@ -33,11 +33,10 @@ impl State<'_, '_> {
         self.lp.stage(t, &self.regimes, x, dx, &mut self.s)
     }
 
-    /// [`State::f`] with the formation's state also in lanes (`xl`), the rates `dx` in
-    /// lanes.
-    fn lane_f(&mut self, t: f64, x: &[f64], xl: &[Lanes], dx: &mut [Lanes]) -> Result<(), Stop> {
+    /// [`State::f`] on the formation's state in lanes (`xl`), the rates `dx` in lanes.
+    fn lane_f(&mut self, t: f64, xl: &[Lanes], dx: &mut [Lanes]) -> Result<(), Stop> {
         self.evals += 1;
-        self.lp.lane_rhs(t, &self.regimes, x, xl, dx, &mut self.s)
+        self.lp.lane_rhs(t, &self.regimes, xl, dx, &mut self.s)
     }
 
     /// [`State::stage`] on the formation's state in lanes.
@@ -251,37 +250,59 @@ impl Driver<'_, '_, '_, '_> {
     /// Classical RK4 on the `dt` grid, cut at the output instants and the breaks. Each step
     /// starts with the full kernels (checked and observed); its three other stages run the
     /// rates-only kernels, on the formation's state in lanes where the loop allows it
-    /// ([`Loop::lane_state_len`]).
+    /// ([`Loop::lane_state_len`]). The state `x` holds the time reached when this returns.
     fn rk4(&mut self, x: &mut [f64], dt: Grid) -> Result<(), Stop> {
+        let lp = self.st.lp;
+        let mut lanes = lp.lane_state_len().map(|m| {
+            let mut l = LaneState {
+                buf: std::array::from_fn(|_| vec![Lanes::ZERO; m]),
+                stale: false,
+                keep: self.st.s.keep_rows,
+            };
+            lp.to_lanes(x, &mut l.buf[0]);
+            l
+        });
+        let result = self.rk4_steps(x, dt, &mut lanes);
+        if let Some(l) = &mut lanes {
+            l.rows_now(lp, x);
+        }
+        result
+    }
+
+    /// The steps of [`Driver::rk4`], from `t = 0` on `x` (and on the state in lanes, if
+    /// `lanes`), to the horizon.
+    fn rk4_steps(
+        &mut self,
+        x: &mut [f64],
+        dt: Grid,
+        lanes: &mut Option<LaneState>,
+    ) -> Result<(), Stop> {
         let n = x.len();
         let mut k: [Vec<f64>; 5] = std::array::from_fn(|_| vec![0.0; n]);
         let lp = self.st.lp;
-        let mut lanes = lp
-            .lane_state_len()
-            .map(|m| -> [Vec<Lanes>; 6] { std::array::from_fn(|_| vec![Lanes::ZERO; m]) });
-        if let Some([xl, ..]) = &mut lanes {
-            lp.to_lanes(x, xl);
-        }
         let mut t = 0.0;
         while t < self.settings.t_end - self.tol {
             let t1 = self.next_time(t, dt);
             self.st.set_regimes(t + 0.5 * (t1 - t));
-            self.rk4_eval(t, x, &mut k[0], &mut lanes, false)?;
+            self.rk4_eval(t, x, &mut k[0], lanes, false)?;
             self.check_interrupt(t)?;
             let st = &mut self.st;
-            match &mut lanes {
+            match lanes {
                 None => rk4_step(x, &mut k, t, t1, &mut |t, x, dx| st.stage(t, x, dx))?,
-                Some([xl, kl @ ..]) => {
+                Some(l) => {
+                    l.start();
+                    let [xl, _, kl @ ..] = &mut l.buf;
                     rk4_step(xl, kl, t, t1, &mut |t, x, dx| st.lane_stage(t, x, dx))?;
                     if lanes_finite(xl) {
-                        lp.from_lanes(xl, x);
+                        l.stepped(lp, x);
                     } else {
                         // A stage left the domain where the lanes are accurate (or the state
                         // is no longer finite): the step again on the robots' rows, where a
                         // group that is not finite takes the scalar kernel's values.
-                        lp.from_lanes(&kl[0], &mut k[0]);
+                        l.rows_at_start(lp, x);
+                        lp.from_lanes(&l.buf[2], &mut k[0]);
                         rk4_step(x, &mut k, t, t1, &mut |t, x, dx| st.stage(t, x, dx))?;
-                        lp.to_lanes(x, xl);
+                        lp.to_lanes(x, &mut l.buf[0]);
                         self.run.steps_retaken += 1;
                     }
                 }
@@ -290,22 +311,75 @@ impl Driver<'_, '_, '_, '_> {
             t = t1;
             self.pass_break(t);
         }
-        self.rk4_eval(t, x, &mut k[0], &mut lanes, true)
+        self.rk4_eval(t, x, &mut k[0], lanes, true)
     }
 
     /// The full kernels at the start of an RK4 step, observed: `k1` from the robots one by
-    /// one, or the first of `lanes` (the state in lanes, then `k1` in lanes) when present.
+    /// one, or in lanes from the state in lanes when `lanes` is present.
     fn rk4_eval(
         &mut self,
         t: f64,
         x: &[f64],
         k1: &mut [f64],
-        lanes: &mut Option<[Vec<Lanes>; 6]>,
+        lanes: &mut Option<LaneState>,
         last: bool,
     ) -> Result<(), Stop> {
         match lanes {
             None => self.eval_observe(t, x, last, |st| st.f(t, x, k1)),
-            Some([xl, kl, ..]) => self.eval_observe(t, x, last, |st| st.lane_f(t, x, xl, kl)),
+            Some(l) => {
+                let [xl, _, kl, ..] = &mut l.buf;
+                self.eval_observe(t, x, last, |st| st.lane_f(t, xl, kl))
+            }
+        }
+    }
+}
+
+/// The formation's state in lanes over RK4 steps, and whether the robots' rows `x` follow
+/// it. They follow it at every step when the observer reads them (`keep`); else they are
+/// brought up to date only where something reads them: a step taken again on the rows,
+/// and the end of the run.
+struct LaneState {
+    /// The state in lanes, the state in lanes at the step's start (kept only when the rows
+    /// do not follow), then `k1`…`k4` and the scratch of [`rk4_step`], in lanes.
+    buf: [Vec<Lanes>; 7],
+    /// Whether the rows lag behind the state in lanes (by the steps since they followed).
+    stale: bool,
+    /// Whether the rows follow the state in lanes at every step.
+    keep: bool,
+}
+
+impl LaneState {
+    /// Before a step in lanes: keeps its start state, if the rows may need it.
+    fn start(&mut self) {
+        if !self.keep {
+            let [xl, start, ..] = &mut self.buf;
+            start.copy_from_slice(xl);
+        }
+    }
+
+    /// After a step in lanes that is finite: the rows follow, or now lag.
+    fn stepped(&mut self, lp: &Loop<'_>, x: &mut [f64]) {
+        match self.keep {
+            true => lp.from_lanes(&self.buf[0], x),
+            false => self.stale = true,
+        }
+    }
+
+    /// The rows `x` at the time reached (the state in lanes), if they lag.
+    fn rows_now(&mut self, lp: &Loop<'_>, x: &mut [f64]) {
+        self.rows_of(lp, x, 0);
+    }
+
+    /// The rows `x` at the start of the step just taken in lanes, if they lag.
+    fn rows_at_start(&mut self, lp: &Loop<'_>, x: &mut [f64]) {
+        self.rows_of(lp, x, 1);
+    }
+
+    /// The rows `x` from `buf[at]`, if they lag.
+    fn rows_of(&mut self, lp: &Loop<'_>, x: &mut [f64], at: usize) {
+        if self.stale {
+            lp.from_lanes(&self.buf[at], x);
+            self.stale = false;
         }
     }
 }

@@ -208,11 +208,11 @@ impl Loop<'_> {
             .map(|_| ())
     }
 
-    /// [`Loop::rhs`] on the formation's state `x`, also in lanes as `xl`, with the rates in
-    /// lanes `dxl` (only when [`Loop::lane_state_len`] is `Some`): the same bits, the same
-    /// outputs left in `s` and the same checks. The outputs stay in lanes
-    /// (`Scratch::full_lanes`), and reach the robots' rows when `s` keeps rows or a check
-    /// stops the run; the domains are checked four robots at a time.
+    /// [`Loop::rhs`] on the formation's state in lanes `xl`, with the rates in lanes `dxl`
+    /// (only when [`Loop::lane_state_len`] is `Some`): the same bits, the same outputs left
+    /// in `s` and the same checks. The outputs stay in lanes (`Scratch::full_lanes`), and
+    /// reach the robots' rows when `s` keeps rows or a check stops the run; the domains are
+    /// checked four robots at a time.
     ///
     /// # Errors
     /// [`Stop`] at the first non-finite state or output or domain violation (robots in
@@ -221,7 +221,6 @@ impl Loop<'_> {
         &self,
         t: f64,
         regimes: &[usize],
-        x: &[f64],
         xl: &[Lanes],
         dxl: &mut [Lanes],
         s: &mut Scratch,
@@ -233,6 +232,8 @@ impl Loop<'_> {
         // Something stops the run: the robots' rows, checked in formation order.
         self.rows_of_lanes(s);
         let n = self.layout.n_states();
+        let mut x = vec![0.0; self.robots() * n];
+        self.from_lanes(xl, &mut x);
         (0..self.robots()).try_for_each(|r| match finite {
             true => self.check_domains(t, r, s, false),
             false => self.check(t, r, &x[r * n..(r + 1) * n], s),
@@ -489,8 +490,7 @@ mod tests {
             }
             lp.rhs(0.0, &regimes, &x, &mut dx, &mut s).unwrap();
             let full = s.full.clone();
-            lp.lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut s)
-                .unwrap();
+            lp.lane_rhs(0.0, &regimes, &xl, &mut dxl, &mut s).unwrap();
             lp.from_lanes(&dxl, &mut back);
             assert_eq!(bits(&back), bits(&dx));
             assert_eq!(s.full, full);
@@ -533,7 +533,7 @@ mod tests {
             lanes.to_lanes(&x, &mut xl);
             let mut s = lanes.scratch();
             let got = lanes
-                .lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut s)
+                .lane_rhs(0.0, &regimes, &xl, &mut dxl, &mut s)
                 .unwrap_err();
             assert_eq!(format!("{got:?}"), format!("{want:?}"));
         }
@@ -575,7 +575,7 @@ mod tests {
             );
             let full = |s: &Scratch| s.full.iter().map(|r| bits(r)).collect::<Vec<_>>();
             let rhs = scalar.rhs(0.0, &regimes, &x, &mut want, &mut ss);
-            let lane_rhs = lanes.lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut sl);
+            let lane_rhs = lanes.lane_rhs(0.0, &regimes, &xl, &mut dxl, &mut sl);
             assert_eq!(format!("{lane_rhs:?}"), format!("{rhs:?}"));
             lanes.from_lanes(&dxl, &mut back);
             assert_eq!(bits(&back), bits(&want), "{state} = {value}: full in lanes");
@@ -613,7 +613,7 @@ mod tests {
             let stop = |keep_rows: bool| {
                 let (mut s, mut dxl) = (lanes.scratch(), vec![Lanes::ZERO; m]);
                 s.keep_rows = keep_rows;
-                let stop = lanes.lane_rhs(0.0, &regimes, &x, &xl, &mut dxl, &mut s);
+                let stop = lanes.lane_rhs(0.0, &regimes, &xl, &mut dxl, &mut s);
                 let rows: Vec<Vec<u64>> = s.full.iter().map(|r| bits(r)).collect();
                 (stop.unwrap_err(), rows)
             };
