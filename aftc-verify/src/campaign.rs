@@ -345,6 +345,11 @@ impl FaultSource for DrawnFaults<'_> {
     fn spec_regime(&self, _: usize, regime: usize) -> Option<usize> {
         (regime == 0).then_some(0)
     }
+    /// A window's channels are its drawn values, constant over the window (regime 0, the
+    /// healthy one, is the spec's: the kernel computes it).
+    fn channels_vary_in_time(&self) -> bool {
+        false
+    }
     fn channels(
         &self,
         robot: usize,

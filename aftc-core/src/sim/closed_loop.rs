@@ -79,6 +79,13 @@ pub trait FaultSource: Sync {
         let _ = (robot, regime);
         None
     }
+    /// Whether the channels that [`FaultSource::channels`] gives for a robot in a regime
+    /// can change with `t` within the regime (`true`, the default). A source whose given
+    /// channels are constant in each regime says `false`, and the simulator then asks for
+    /// them again only when some robot's regime changes, not at every stage time.
+    fn channels_vary_in_time(&self) -> bool {
+        true
+    }
     /// The channel values of robot `robot` at `t` in `regime`.
     ///
     /// # Errors

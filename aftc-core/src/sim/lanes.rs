@@ -382,9 +382,9 @@ impl Loop<'_> {
 
     /// Every lane group's fault inputs (its own inputs from the regime on) in lanes at `t`
     /// into its own inputs in `s.own_lanes`, unless they are there already for `regimes`
-    /// (and for `t`, when some robot's channels are given by the fault source: in the
-    /// spec's regimes the kernel computes the channels, and the inputs do not depend on
-    /// `t`).
+    /// (and for `t`, when some robot's channels are given by a fault source whose channels
+    /// vary in time: in the spec's regimes the kernel computes the channels, and the inputs
+    /// do not depend on `t`).
     fn fault_lanes(&self, t: f64, regimes: &[usize], s: &mut Scratch) -> Result<(), Stop> {
         if s.fault_regimes.iter().eq(regimes) && s.fault_t.is_none_or(|at| at == t) {
             return Ok(());
@@ -399,10 +399,11 @@ impl Loop<'_> {
                 *o = Lanes::new(g.lane.map(|r| s.own[r][k]));
             }
         }
-        let given = regimes
-            .iter()
-            .enumerate()
-            .any(|(r, &k)| self.faults.spec_regime(r, k).is_none());
+        let given = self.faults.channels_vary_in_time()
+            && regimes
+                .iter()
+                .enumerate()
+                .any(|(r, &k)| self.faults.spec_regime(r, k).is_none());
         s.fault_regimes.clear();
         s.fault_regimes.extend_from_slice(regimes);
         s.fault_t = given.then_some(t);
@@ -443,6 +444,35 @@ mod tests {
         }
     }
 
+    /// [`Given`] with channels that depend on the regime only, and say so.
+    struct Held;
+
+    impl FaultSource for Held {
+        fn next_switch(&self, _: f64) -> Option<f64> {
+            None
+        }
+        fn regime(&self, _: usize, _: f64) -> usize {
+            1
+        }
+        fn spec_regime(&self, robot: usize, regime: usize) -> Option<usize> {
+            Given.spec_regime(robot, regime)
+        }
+        fn channels_vary_in_time(&self) -> bool {
+            false
+        }
+        fn channels(
+            &self,
+            _: usize,
+            _: f64,
+            regime: usize,
+            _: &[f64],
+            out: &mut [f64],
+        ) -> Result<(), SizeError> {
+            out.fill(0.6 + 0.1 * regime as f64);
+            Ok(())
+        }
+    }
+
     fn bits(v: &[f64]) -> Vec<u64> {
         v.iter().map(|v| v.to_bits()).collect()
     }
@@ -457,13 +487,13 @@ mod tests {
 
     /// With the formation's state held in lanes, the rates-only stages and the full
     /// evaluation give the bits of the same evaluations in lanes on the robots' rows, and
-    /// leave the same outputs, whether the fault channels are the spec's or given (and
-    /// vary in time); the state goes into lanes and back unchanged.
+    /// leave the same outputs, whether the fault channels are the spec's or given (varying
+    /// in time, or held in each regime); the state goes into lanes and back unchanged.
     #[test]
     fn stages_on_the_state_in_lanes_are_the_stages_in_lanes() {
         let p = crate::sim::Paper::new();
         let own = p.faults();
-        let sources: [&dyn FaultSource; 2] = [&own, &Given];
+        let sources: [&dyn FaultSource; 3] = [&own, &Given, &Held];
         for faults in sources {
             let lp = Loop::new(&p.model, &p.layout, &p.formation, &p.params, faults, true);
             let m = lp
