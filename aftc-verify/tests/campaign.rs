@@ -2,9 +2,11 @@
 //! survives its JSON round trip exactly, and a run replayed from its seed alone gives the
 //! same result to the last bit.
 
-use aftc_core::sim::Interrupt;
+use aftc_core::program::Program;
+use aftc_core::rt::SizeError;
+use aftc_core::sim::{FaultSource, Formation, Interrupt, simulate_with};
 use aftc_core::spec::Spec;
-use aftc_verify::campaign::{self, CampaignSettings, Report};
+use aftc_verify::campaign::{self, CampaignSettings, DrawnFaults, Report};
 
 fn settings() -> CampaignSettings {
     CampaignSettings {
@@ -145,4 +147,94 @@ fn a_campaign_runs_in_lanes() {
     assert!(text.contains("\"lanes\":true"), "{text}");
     let text = serde_json::to_string(&a).unwrap();
     assert!(!text.contains("lanes"), "{text}");
+}
+
+/// A drawn schedule's channels are constant over each window, as `DrawnFaults` says
+/// (`FaultSource::channels_vary_in_time`, which lets the lanes keep a group's fault inputs
+/// until a regime changes): the same draws run through a source that asks for the channels
+/// at every stage time give the same bits, in lanes and in `f64`, for runs that keep every
+/// bound and runs that stop; and a run in lanes replayed with its trace (rows kept) is the
+/// campaign's run to the last bit.
+#[test]
+fn drawn_channels_held_over_a_window_give_the_runs_asked_at_every_stage() {
+    struct EveryStage<'a>(DrawnFaults<'a>);
+    impl FaultSource for EveryStage<'_> {
+        fn next_switch(&self, t: f64) -> Option<f64> {
+            self.0.next_switch(t)
+        }
+        fn regime(&self, robot: usize, t: f64) -> usize {
+            self.0.regime(robot, t)
+        }
+        fn spec_regime(&self, robot: usize, regime: usize) -> Option<usize> {
+            self.0.spec_regime(robot, regime)
+        }
+        fn channels(
+            &self,
+            robot: usize,
+            t: f64,
+            regime: usize,
+            params: &[f64],
+            out: &mut [f64],
+        ) -> Result<(), SizeError> {
+            self.0.channels(robot, t, regime, params, out)
+        }
+    }
+    let spec = Spec::default_spec().unwrap();
+    let lowered = campaign::Lowered::new(&spec).unwrap();
+    let prog = Program::new(&spec).unwrap();
+    let (model, _) = aftc_verify::models::model_for(&spec).unwrap();
+    let formation = Formation::from_spec(&spec);
+    let mild = CampaignSettings {
+        t_end: 40.0,
+        ..settings()
+    };
+    let harsh = CampaignSettings {
+        rho_min: 0.1,
+        dwell: 1.0,
+        ..mild.clone()
+    };
+    let mut stopped = 0;
+    for (i, lanes) in (0..6).flat_map(|i| [(i, true), (i, false)]) {
+        let s = if i % 2 == 0 { &mild } else { &harsh };
+        let s = CampaignSettings { lanes, ..s.clone() };
+        let d = campaign::draw_seed(&lowered, &s, campaign::run_seed(s.seed, i)).unwrap();
+        let params = spec.param_table(None, &d.sets).unwrap().values;
+        let held = DrawnFaults {
+            windows: &d.windows,
+            model: model.as_ref(),
+        };
+        let every = EveryStage(DrawnFaults { ..held });
+        let settings = campaign::run_settings(&spec, &s, false);
+        let run = |faults: &dyn FaultSource| {
+            let r = simulate_with(
+                &spec,
+                &prog,
+                model.as_ref(),
+                &formation,
+                &params,
+                faults,
+                &settings,
+                &mut |_| {},
+            );
+            let r = r.unwrap();
+            let x: Vec<u64> = r.x.iter().map(|v| v.to_bits()).collect();
+            (format!("{:?} {:?}", r.stop, r.summary.margins), x, r.steps)
+        };
+        let (a, b) = (run(&held), run(&every));
+        assert_eq!(a, b, "draw {i}, lanes {lanes}");
+        stopped += usize::from(a.0.starts_with("Some"));
+        let kept = campaign::summarise(
+            i,
+            d.seed,
+            &campaign::run_draw(&lowered, None, &settings, &d).unwrap(),
+        );
+        let replay = campaign::run_settings(&spec, &s, true);
+        let replayed = campaign::summarise(
+            i,
+            d.seed,
+            &campaign::run_draw(&lowered, None, &replay, &d).unwrap(),
+        );
+        assert_eq!(replayed, kept, "draw {i}, lanes {lanes}");
+    }
+    assert!(stopped > 0 && stopped < 12, "{stopped} of 12 runs stopped");
 }
