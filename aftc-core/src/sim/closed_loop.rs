@@ -241,9 +241,25 @@ impl Scratch {
     /// Each lane group's robots (in the order of its lanes) and its full kernel outputs
     /// in lanes, as of the last full evaluation in lanes.
     pub(super) fn lane_rows(&self) -> impl Iterator<Item = (&[usize], &[Lanes])> {
-        let m = self.full.first().map_or(0, Vec::len).max(1);
-        let rows = self.full_lanes.chunks_exact(m);
+        let rows = self.full_lanes.chunks_exact(self.outputs_per_robot());
         self.lane_robots.iter().map(Vec::as_slice).zip(rows)
+    }
+
+    /// The full outputs in lanes (`full_lanes`) into the robots' rows, unless they are
+    /// there.
+    pub(super) fn rows_of_lanes(&mut self) {
+        if !self.in_rows {
+            let rows = self.full_lanes.chunks_exact(self.outputs_per_robot());
+            for (robots, out) in self.lane_robots.iter().zip(rows) {
+                scatter(out, robots, &mut self.full);
+            }
+            self.in_rows = true;
+        }
+    }
+
+    /// The full kernel outputs per robot (at least 1: the stride of `full_lanes`).
+    fn outputs_per_robot(&self) -> usize {
+        self.full.first().map_or(0, Vec::len).max(1)
     }
 
     /// Robot `r`'s controller block outputs, as of the last step's start.

@@ -230,7 +230,7 @@ impl Loop<'_> {
             return Ok(());
         }
         // Something stops the run: the robots' rows, checked in formation order.
-        self.rows_of_lanes(s);
+        s.rows_of_lanes();
         let n = self.layout.n_states();
         let mut x = vec![0.0; self.robots() * n];
         self.from_lanes(xl, &mut x);
@@ -251,21 +251,6 @@ impl Loop<'_> {
             }
         }
         kept.all()
-    }
-
-    /// The full outputs in lanes (`s.full_lanes`) into the robots' rows, unless they are
-    /// there.
-    fn rows_of_lanes(&self, s: &mut Scratch) {
-        if !s.in_rows {
-            for (g, out) in self
-                .groups
-                .iter()
-                .zip(s.full_lanes.chunks_exact(s.full[0].len()))
-            {
-                scatter(out, &g.robots, &mut s.full);
-            }
-            s.in_rows = true;
-        }
     }
 
     /// Every group's `kernel` in lanes at `t` on the state in lanes `xl`, the rates into
@@ -418,8 +403,11 @@ mod tests {
     use crate::sim::{FaultSource, StopKind};
 
     /// A fault source whose robot 3 (index 2) has given channels, the others the spec's
-    /// regime 1.
-    struct Given;
+    /// regime 1: varying in time, or, when `held`, depending on the regime only (and
+    /// saying so: [`FaultSource::channels_vary_in_time`]).
+    struct Given {
+        held: bool,
+    }
 
     impl FaultSource for Given {
         fn next_switch(&self, _: f64) -> Option<f64> {
@@ -431,44 +419,21 @@ mod tests {
         fn spec_regime(&self, robot: usize, regime: usize) -> Option<usize> {
             (robot != 2).then_some(regime)
         }
+        fn channels_vary_in_time(&self) -> bool {
+            !self.held
+        }
         fn channels(
             &self,
             _: usize,
             t: f64,
-            _: usize,
-            _: &[f64],
-            out: &mut [f64],
-        ) -> Result<(), SizeError> {
-            out.fill(0.9 - 0.1 * t);
-            Ok(())
-        }
-    }
-
-    /// [`Given`] with channels that depend on the regime only, and say so.
-    struct Held;
-
-    impl FaultSource for Held {
-        fn next_switch(&self, _: f64) -> Option<f64> {
-            None
-        }
-        fn regime(&self, _: usize, _: f64) -> usize {
-            1
-        }
-        fn spec_regime(&self, robot: usize, regime: usize) -> Option<usize> {
-            Given.spec_regime(robot, regime)
-        }
-        fn channels_vary_in_time(&self) -> bool {
-            false
-        }
-        fn channels(
-            &self,
-            _: usize,
-            _: f64,
             regime: usize,
             _: &[f64],
             out: &mut [f64],
         ) -> Result<(), SizeError> {
-            out.fill(0.6 + 0.1 * regime as f64);
+            out.fill(match self.held {
+                true => 0.6 + 0.1 * regime as f64,
+                false => 0.9 - 0.1 * t,
+            });
             Ok(())
         }
     }
@@ -493,7 +458,8 @@ mod tests {
     fn stages_on_the_state_in_lanes_are_the_stages_in_lanes() {
         let p = crate::sim::Paper::new();
         let own = p.faults();
-        let sources: [&dyn FaultSource; 3] = [&own, &Given, &Held];
+        let (varying, held) = (Given { held: false }, Given { held: true });
+        let sources: [&dyn FaultSource; 3] = [&own, &varying, &held];
         for faults in sources {
             let lp = Loop::new(&p.model, &p.layout, &p.formation, &p.params, faults, true);
             let m = lp
