@@ -5,7 +5,10 @@
 //! (cancelling `x - 1` in `(x^2 - 1)/(x - 1)`, `sqrt(X)^2 = X`), and the falsifier looks for
 //! a point where one fails, which makes the claim false there.
 
-use aftc_core::expr::{Builtin, Callee, Graph, Id, Node};
+use super::inline::free_symbols;
+use aftc_core::expr::parse::parse_expr;
+use aftc_core::expr::{Builtin, Callee, Graph, Id, Node, Sym};
+use aftc_core::spec::{Claim, DOT, Def, Spec};
 use std::collections::HashSet;
 
 /// What a condition asks of its expression `g`.
@@ -110,6 +113,109 @@ fn collect(g: &mut Graph, id: Id, seen: &mut HashSet<Id>, out: &mut Vec<Obligati
         },
         _ => {}
     }
+}
+
+/// The definitions (signals, outputs, reference entries) that `claim` reaches, as written:
+/// those its sides and lets name ([`Claim::mentions`]) and those its `with` values name,
+/// the ones their formulas name in turn, and, where the claim takes `dot()`, what the rates
+/// of the states they read name (the chain rule takes each of those rates once) — each
+/// once, a name that `with` replaces or a domain variable stands for excepted. A formula as written may name a definition
+/// that lowering cancels (`A = 0*B` is lowered to `0`), and the claim is still undefined
+/// wherever `B` is: the verifier adds each of these definitions, inlined, to the
+/// expressions whose definedness it proves.
+pub fn reached(spec: &Spec, claim: &Claim) -> Vec<Sym> {
+    let g = &spec.graph;
+    let parts = [&spec.plant, &spec.controller];
+    let defs: Vec<&Def> = (parts.iter())
+        .flat_map(|p| p.signals.iter().chain(&p.outputs))
+        .chain(&spec.reference)
+        .collect();
+    // A name that `with` replaces, or that a domain variable stands for, is not inlined:
+    // its formula is not the claim's.
+    let replaced: Vec<Sym> = (claim.with.iter().map(|w| w.0))
+        .chain(claim.domain.iter().map(|d| d.0))
+        .collect();
+    fn formula<'a>(s: Sym, among: &[&'a Def], replaced: &[Sym]) -> Option<&'a str> {
+        let d = among
+            .iter()
+            .find(|d| d.sym == s && !replaced.contains(&s))?;
+        Some(d.formula.as_str())
+    }
+    let with_values: Vec<Id> = claim.with.iter().map(|w| w.1).collect();
+    let mut start = claim.mentions.clone();
+    start.extend(free_symbols(g, &with_values));
+    let mut named = close(g, start, &|s| formula(s, &defs, &replaced));
+    let roots: Vec<Id> = [claim.lhs, claim.rhs]
+        .into_iter()
+        .chain(claim.lets.iter().map(|l| l.1))
+        .collect();
+    if uses_dot(g, &roots) {
+        let rates: Vec<&Def> = parts
+            .iter()
+            .flat_map(|p| &p.states)
+            .map(|s| &s.def)
+            .collect();
+        let mut read: Vec<Sym> = named.clone();
+        read.extend(free_symbols(g, &roots));
+        let from_rates = read
+            .iter()
+            .filter_map(|&q| formula(q, &rates, &replaced))
+            .flat_map(|f| names_in(g, f))
+            .collect();
+        named.extend(close(g, from_rates, &|s| formula(s, &defs, &replaced)));
+    }
+    let mut out = Vec::new();
+    for s in named {
+        if defs.iter().any(|d| d.sym == s) && !replaced.contains(&s) && !out.contains(&s) {
+            out.push(s);
+        }
+    }
+    out
+}
+
+/// `start` and every name the formulas of those names (`formula`, where there is one) use,
+/// transitively.
+fn close<'a>(g: &Graph, start: Vec<Sym>, formula: &dyn Fn(Sym) -> Option<&'a str>) -> Vec<Sym> {
+    let mut out = Vec::new();
+    let mut todo = start;
+    while let Some(s) = todo.pop() {
+        if out.contains(&s) {
+            continue;
+        }
+        out.push(s);
+        if let Some(f) = formula(s) {
+            todo.extend(names_in(g, f));
+        }
+    }
+    out
+}
+
+/// The symbols of the names a formula as written uses (names the graph does not know are
+/// left out: they are local to the formula, such as a function's arguments).
+fn names_in(g: &Graph, formula: &str) -> Vec<Sym> {
+    let mut out = Vec::new();
+    if let Ok(ast) = parse_expr(formula) {
+        ast.for_each_name(&mut |n| out.extend(g.lookup(n)));
+    }
+    out
+}
+
+/// Whether the expressions take `dot()` somewhere.
+fn uses_dot(g: &Graph, roots: &[Id]) -> bool {
+    let mut seen = HashSet::new();
+    let mut stack = roots.to_vec();
+    while let Some(n) = stack.pop() {
+        if !seen.insert(n) {
+            continue;
+        }
+        if let Node::Call(Callee::User(f), _) = g.node(n) {
+            if g.function(*f).name == DOT {
+                return true;
+            }
+        }
+        stack.extend(g.children(n));
+    }
+    false
 }
 
 /// Whether the constant `e` is positive (`Some(true)`) or not (`Some(false)`), from a

@@ -73,8 +73,9 @@ pub struct Problem {
     pub rhs: Id,
     /// The comparison.
     pub rel: Rel,
-    /// The definitions the claim names (`let`s, signals: [`Claim::mentions`]), inlined:
-    /// each must be defined wherever the claim is, even where the sides no longer hold it.
+    /// The definitions the claim reaches ([`defined::reached`]: `let`s, signals and what
+    /// their formulas name as written), inlined: each must be defined wherever the claim
+    /// is, even where the sides no longer hold it.
     pub mentioned: Vec<Id>,
     /// The domain.
     pub domain: Domain,
@@ -273,10 +274,9 @@ impl Problem {
             model.derive(&mut g, sides[0]),
             model.derive(&mut g, sides[1]),
         );
-        let mentioned: Vec<Id> = claim
-            .mentions
-            .iter()
-            .map(|&s| {
+        let mentioned: Vec<Id> = defined::reached(spec, claim)
+            .into_iter()
+            .map(|s| {
                 let v = g.var_sym(s);
                 model.derive(&mut g, v)
             })
