@@ -528,6 +528,7 @@ impl ClaimReport {
 fn proof_summary(p: &claim::Proof) -> String {
     use claim::Proof as P;
     match p {
+        P::Linked { links } => format!("{} links substituted", links.len()),
         P::Generalized { replaced } => format!("{} |X| arguments free", replaced.len()),
         P::Sign { facts, .. } => format!("exact, {} facts", facts.len()),
         P::FactProducts { products, .. } => format!("{products} products of facts, exact"),
@@ -563,6 +564,10 @@ fn from(facts: &[String]) -> String {
 fn proof_detail(p: &claim::Proof) -> String {
     use claim::Proof as P;
     match p {
+        P::Linked { links } => format!(
+            "proven in the closed loop's coordinates, where {}",
+            links.join("; ")
+        ),
         P::Generalized { replaced } => format!(
             "proven for every real value of: {} (a stronger claim)",
             replaced.join("; ")

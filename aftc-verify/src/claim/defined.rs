@@ -164,7 +164,8 @@ pub fn reached(spec: &Spec, claim: &Claim) -> Vec<Sym> {
             .collect();
         named.extend(close(g, from_rates, &|s| formula(s, &defs, &replaced)));
     }
-    let mut out = Vec::new();
+    // The claim's own lets are among its mentions; the spec's definitions are added.
+    let mut out = claim.mentions.clone();
     for s in named {
         if defs.iter().any(|d| d.sym == s) && !replaced.contains(&s) && !out.contains(&s) {
             out.push(s);

@@ -78,10 +78,35 @@ pub fn x_prover(alg: &mut Algebra<'_>, d: &Domain) -> Prover {
             facts.push(fact(p, a.strict, format!("assumption {}", a.text)));
         }
     }
+    let mut prover = Prover::new(signs, hull, what, facts);
     for k in 0..alg.atoms.len() {
-        facts.extend(atom_facts(alg, k));
+        let more = atom_facts(alg, &mut prover, k);
+        prover.facts.extend(more);
     }
-    Prover::new(signs, hull, what, facts)
+    prover
+}
+
+/// A rational form `x / w` of `e` with `w > 0` on the domain (`w = 1` for a polynomial):
+/// the denominator's sign, proven by `prover`, is multiplied into both.
+fn ratio(alg: &mut Algebra<'_>, prover: &mut Prover, e: Id) -> Option<(Poly, Poly)> {
+    let n = alg.n_vars();
+    let f = alg.frac(e)?;
+    if let Some(p) = f.as_poly(n) {
+        return Some((p, Poly::one(n)));
+    }
+    let (den, num) = alg.single(&f);
+    let mut negative = false;
+    for &(k, e) in &den {
+        let factor = alg.factors[k].clone();
+        let (positive, _) = prover.nonzero(&factor)?;
+        negative ^= !positive && e % 2 == 1;
+    }
+    let w = alg.expand(&den);
+    Some(if negative {
+        (num.negated(), w.negated())
+    } else {
+        (num, w)
+    })
 }
 
 /// `x − lo >= 0` and `hi − x >= 0` for every polynomial end.
@@ -118,18 +143,29 @@ fn leaves(g: &Graph, id: Id, f: Builtin, out: &mut Vec<Id>) {
     }
 }
 
-/// What the kind of atom `k` implies.
-fn atom_facts(alg: &mut Algebra<'_>, k: usize) -> Vec<Fact> {
+/// What the kind of atom `k` implies (a `sqrt` atom's square is also recorded in
+/// `prover`'s roots).
+fn atom_facts(alg: &mut Algebra<'_>, prover: &mut Prover, k: usize) -> Vec<Fact> {
     let n = alg.n_vars();
-    let a = Poly::var(alg.n_claim_vars() + k, n);
+    let var = alg.n_claim_vars() + k;
+    let a = Poly::var(var, n);
     let one = Poly::one(n);
     let node = alg.graph().node(alg.atoms[k]).clone();
     let text = short(alg.graph(), alg.atoms[k]);
     let Node::Call(Callee::Builtin(b), args) = node else {
         return Vec::new();
     };
-    let arg = alg.frac(args[0]).and_then(|f| f.as_poly(n));
-    let mut out = elementary_facts(b, &a, arg.as_ref(), &text);
+    let arg = ratio(alg, prover, args[0]);
+    if let (Builtin::Sqrt, Some((x, w))) = (b, &arg) {
+        prover.roots.push((var, x.clone(), w.clone()));
+    }
+    let mut out = Vec::new();
+    if let Some((x, w)) = &arg {
+        out = elementary_facts(b, &a, x, w, &text);
+        if b == Builtin::Ln {
+            out.extend(log_side_facts(prover, &a, x, w, &text));
+        }
+    }
     let range = match b {
         Builtin::Tanh | Builtin::Sign | Builtin::Sin | Builtin::Cos => {
             let strict = b == Builtin::Tanh;
@@ -185,43 +221,82 @@ fn pi_atom(alg: &Algebra<'_>) -> Option<Poly> {
 }
 
 /// Inequalities of an elementary function `f` whose value is the variable `a`, at an
-/// argument with polynomial form `x`: `cos x >= 1 − x²/2`, `sin² x <= x²`, `exp x >= 1 + x`,
+/// argument `x / w` (`w > 0`): `cos x >= 1 − x²/2`, `sin² x <= x²`, `exp x >= 1 + x`,
 /// `ln x <= x − 1` and `x ln x >= x − 1` (`x > 0`, which the claim's definedness gives),
-/// `x·tanh x >= 0`.
-fn elementary_facts(f: Builtin, a: &Poly, x: Option<&Poly>, text: &str) -> Vec<Fact> {
-    let Some(x) = x else {
-        return Vec::new();
-    };
+/// `x·tanh x >= 0`, each multiplied by the power of `w` that clears it.
+fn elementary_facts(f: Builtin, a: &Poly, x: &Poly, w: &Poly, text: &str) -> Vec<Fact> {
     let n = a.n_vars();
     let one = Poly::one(n);
     let half = Poly::constant(Rat::new(1.into(), 2.into()), n);
-    match f {
-        Builtin::Cos => vec![fact(
-            a.sub(&one).add(&x.pow(2).mul(&half)),
-            false,
+    // Σ_j c_j·arg^j, cleared: Σ_j c_j·x^j·w^(deg − j).
+    let cleared = |c: &[Poly]| {
+        let deg = c.len() - 1;
+        c.iter().enumerate().fold(Poly::zero(n), |acc, (j, cj)| {
+            acc.add(&cj.mul(&x.pow(j as u32)).mul(&w.pow((deg - j) as u32)))
+        })
+    };
+    let zero = Poly::zero(n);
+    let facts: Vec<(Vec<Poly>, String)> = match f {
+        Builtin::Cos => vec![(
+            vec![a.sub(&one), zero, half],
             format!("{text} >= 1 - (arg)^2/2"),
         )],
-        Builtin::Sin => vec![fact(
-            x.pow(2).sub(&a.pow(2)),
-            false,
+        Builtin::Sin => vec![(
+            vec![a.pow(2).negated(), zero, one],
             format!("{text}^2 <= (arg)^2"),
         )],
-        Builtin::Exp => vec![fact(
-            a.sub(&one).sub(x),
-            false,
+        Builtin::Exp => vec![(
+            vec![a.sub(&one), one.negated()],
             format!("{text} >= 1 + arg"),
         )],
         Builtin::Ln => vec![
-            fact(x.sub(&one).sub(a), false, format!("{text} <= arg - 1")),
-            fact(
-                x.mul(a).sub(x).add(&one),
-                false,
+            (
+                vec![one.add(a).negated(), one.clone()],
+                format!("{text} <= arg - 1"),
+            ),
+            (
+                vec![one.clone(), a.sub(&one)],
                 format!("arg*{text} >= arg - 1"),
             ),
         ],
-        Builtin::Tanh => vec![fact(x.mul(a), false, format!("arg*{text} >= 0"))],
+        Builtin::Tanh => vec![(vec![zero, a.clone()], format!("arg*{text} >= 0"))],
         _ => Vec::new(),
-    }
+    };
+    facts
+        .into_iter()
+        .map(|(c, what)| fact(cleared(&c), false, what))
+        .collect()
+}
+
+/// The bounds of `a = ln(x / w)` on the side of 1 where the domain keeps its argument:
+/// for `arg >= 1`, `2(arg − 1)/(arg + 1) <= ln arg <= (arg² − 1)/(2 arg)`, reversed for
+/// `arg <= 1` (equal at 1 to second order, so strict claims away from it can use them).
+fn log_side_facts(prover: &mut Prover, a: &Poly, x: &Poly, w: &Poly, text: &str) -> Vec<Fact> {
+    let above = if prover.prove(&x.sub(w), false).is_some() {
+        true
+    } else if prover.prove(&w.sub(x), false).is_some() {
+        false
+    } else {
+        return Vec::new();
+    };
+    let two = Poly::constant(Rat::from_integer(2.into()), a.n_vars());
+    // (x² − w²) − 2xw·a >= 0 and (x + w)·a − 2(x − w) >= 0 above 1.
+    let upper = x.pow(2).sub(&w.pow(2)).sub(&two.mul(x).mul(w).mul(a));
+    let lower = x.add(w).mul(a).sub(&two.mul(&x.sub(w)));
+    let (side, rel) = if above { (1, ">=") } else { (-1, "<=") };
+    let scale = |p: Poly| if side > 0 { p } else { p.negated() };
+    vec![
+        fact(
+            scale(upper),
+            false,
+            format!("{text} <= (arg^2 - 1)/(2 arg), arg {rel} 1"),
+        ),
+        fact(
+            scale(lower),
+            false,
+            format!("{text} >= 2(arg - 1)/(arg + 1), arg {rel} 1"),
+        ),
+    ]
 }
 
 /// The signs both enclosures allow (each holds, so the truth is in both); the first when

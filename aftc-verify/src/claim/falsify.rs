@@ -470,54 +470,85 @@ fn middle(b: &sample::Bound) -> f64 {
     }
 }
 
-/// The most domain corners evaluated exactly.
+/// The most exact points evaluated.
 const MAX_CORNERS: usize = 256;
 
-/// A corner of the domain, its closed ends taken exactly (`1 + 1e-17`, `pi/2`: points no
-/// f64 sample can reach), where the claim fails with an exactly known margin.
+/// A point of exact values where the claim fails with an exactly known margin: each
+/// variable at a closed end (`1 + 1e-17`, `pi/2`: points no f64 sample can reach) or at 0
+/// inside its side (where factors of margins vanish and a margin may touch zero: a strict
+/// claim that holds everywhere else fails there).
 pub fn exact_corner(p: &mut Problem) -> Option<Counterexample> {
-    let n = p.domain.vars.len();
-    if n >= usize::BITS as usize || (1usize << n) > MAX_CORNERS {
-        return None;
-    }
-    (0..1usize << n).find_map(|mask| corner(p, mask))
+    let mut left = MAX_CORNERS;
+    exact_points(p, &mut HashMap::new(), &mut Vec::new(), &mut left)
 }
 
-/// The corner `mask` (bit `k`: the upper end of variable `k`) when all its ends are closed
-/// and finite, and the claim fails there exactly.
-fn corner(p: &mut Problem, mask: usize) -> Option<Counterexample> {
-    let mut subst: HashMap<Sym, Id> = HashMap::new();
-    let mut ends = Vec::new();
-    for (k, v) in p.domain.vars.clone().iter().enumerate() {
-        let upper = mask >> k & 1 == 1;
-        let open = if upper { v.hi_open } else { v.lo_open };
-        let (lo, hi) = (
-            substitute(&mut p.graph, v.lo, &subst),
-            substitute(&mut p.graph, v.hi, &subst),
-        );
-        let (lo_iv, hi_iv) = (const_interval(&p.graph, lo), const_interval(&p.graph, hi));
-        // The corner is in the domain only where its side is not empty there.
-        let closed = !v.lo_open && !v.hi_open;
-        let ordered = match (p.graph.as_rat(lo), p.graph.as_rat(hi)) {
-            (Some(a), Some(b)) => a < b || (a == b && closed),
-            _ => lo_iv.hi() < hi_iv.lo(),
-        };
-        let e = if upper { hi } else { lo };
-        if open || !ordered || !p.graph.is_constant(e) || !const_interval(&p.graph, e).is_bounded()
-        {
+/// Depth-first over the variables' exact values (the ends of later variables may depend
+/// on earlier ones), at most `left` points in all.
+fn exact_points(
+    p: &mut Problem,
+    subst: &mut HashMap<Sym, Id>,
+    ends: &mut Vec<Id>,
+    left: &mut usize,
+) -> Option<Counterexample> {
+    let k = ends.len();
+    if k == p.domain.vars.len() {
+        *left = left.saturating_sub(1);
+        return failing_at(p, subst, ends);
+    }
+    for e in exact_values(p, k, subst) {
+        if *left == 0 {
             return None;
         }
-        subst.insert(v.sym, e);
+        subst.insert(p.domain.vars[k].sym, e);
         ends.push(e);
+        let found = exact_points(p, subst, ends, left);
+        ends.pop();
+        if found.is_some() {
+            return found;
+        }
     }
+    subst.remove(&p.domain.vars[k].sym);
+    None
+}
+
+/// The exact values tried for variable `k`: its closed finite constant ends, and 0 when it
+/// lies strictly inside its side.
+fn exact_values(p: &mut Problem, k: usize, subst: &HashMap<Sym, Id>) -> Vec<Id> {
+    let v = p.domain.vars[k].clone();
+    let (lo, hi) = (
+        substitute(&mut p.graph, v.lo, subst),
+        substitute(&mut p.graph, v.hi, subst),
+    );
+    let (lo_iv, hi_iv) = (const_interval(&p.graph, lo), const_interval(&p.graph, hi));
+    // An end is a point of the domain only where its side is not empty there.
+    let closed = !v.lo_open && !v.hi_open;
+    let ordered = match (p.graph.as_rat(lo), p.graph.as_rat(hi)) {
+        (Some(a), Some(b)) => a < b || (a == b && closed),
+        _ => lo_iv.hi() < hi_iv.lo(),
+    };
+    let mut out = Vec::new();
+    for (e, open) in [(lo, v.lo_open), (hi, v.hi_open)] {
+        let exact = p.graph.is_constant(e) && const_interval(&p.graph, e).is_bounded();
+        if ordered && !open && exact && !out.contains(&e) {
+            out.push(e);
+        }
+    }
+    if lo_iv.hi() < 0.0 && 0.0 < hi_iv.lo() {
+        out.push(p.graph.int(0));
+    }
+    out
+}
+
+/// The counterexample at the exact point `subst` (values `ends`), if the claim fails there.
+fn failing_at(p: &mut Problem, subst: &HashMap<Sym, Id>, ends: &[Id]) -> Option<Counterexample> {
     let margin = p.margin_expr();
-    let m = substitute(&mut p.graph, margin, &subst);
+    let m = substitute(&mut p.graph, margin, subst);
     let fails = match p.graph.as_rat(m) {
         Some(r) => r.is_negative() || (p.strict() && r.is_zero()),
         None => return None,
     };
     let kept = p.domain.assume.clone().iter().all(|a| {
-        let g = substitute(&mut p.graph, a.g, &subst);
+        let g = substitute(&mut p.graph, a.g, subst);
         p.graph
             .as_rat(g)
             .is_some_and(|r| r.is_positive() || (!a.strict && r.is_zero()))

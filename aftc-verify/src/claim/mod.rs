@@ -497,6 +497,12 @@ impl Status {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Proof {
+    /// The rest of the proof is in the closed loop's own coordinates: the domain variables
+    /// the spec defines from others written in them ([`Problem::linked`]).
+    Linked {
+        /// The links, `var = value (why)`.
+        links: Vec<String>,
+    },
     /// The rest of the proof is of the margin with each `|X|` argument `X` a free real
     /// variable ([`generalize`]), which implies the claim.
     Generalized {
@@ -566,6 +572,7 @@ impl Proof {
     /// The method's short name.
     pub fn method(&self) -> String {
         match self {
+            Proof::Linked { .. } => "on the links".into(),
             Proof::Generalized { .. } => "generalized".into(),
             Proof::Sign { .. } => "sign analysis".into(),
             Proof::FactProducts { .. } => "fact products (LP)".into(),
@@ -685,21 +692,69 @@ fn run_within(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
         Ok(summary) => summary,
         Err(v) => return *v,
     };
+    let on_links = match p.linked.take() {
+        Some(mut linked) => {
+            let out = certify_linked(p, &mut linked, s);
+            p.linked = Some(linked);
+            out
+        }
+        None => Err(None),
+    };
+    let failed_on_links = match on_links {
+        Ok(c) => return certified(c, summary),
+        Err(Some(c)) => return falsified(c),
+        Err(None) => p.linked.is_some(),
+    };
     let obligations = p.obligations();
     match certify::certify(p, s, &obligations) {
-        Ok(c) => {
-            let status = if c.uncovered.is_empty() {
-                Status::Certified
-            } else {
-                Status::CertifiedExcept
-            };
-            let mut v = Verdict::new(status);
-            (v.proofs, v.uncovered, v.certificates) = (c.proofs, c.uncovered, c.certificates);
-            v.samples = Some(summary);
-            v
+        Ok(c) => certified(c, summary),
+        Err(mut f) => {
+            if failed_on_links {
+                f.reason = format!(
+                    "in the closed loop's coordinates ({}) and with the linked variables independent: {}",
+                    p.links().join("; "),
+                    f.reason
+                );
+            }
+            not_certified(p, f, summary, enough)
         }
-        Err(f) => not_certified(p, f, summary, enough),
     }
+}
+
+/// The claim proven in the closed loop's own coordinates: on `linked`, `p` with its links
+/// substituted (every point it covers is one the closed loop can reach, which is what the
+/// claim is about). `Err(Some(c))` is a counterexample a prover met there (in `p`'s
+/// variables); `Err(None)` that no proof was found.
+fn certify_linked(
+    p: &Problem,
+    linked: &mut Problem,
+    s: &Settings,
+) -> Result<certify::Certified, Option<Counterexample>> {
+    let obligations = linked.obligations();
+    match certify::certify(linked, s, &obligations) {
+        Ok(mut c) => {
+            c.proofs.insert(0, Proof::Linked { links: p.links() });
+            Ok(c)
+        }
+        Err(f) => Err(f.point.and_then(|x| {
+            let mut c = falsify::confirmed(linked, x)?;
+            lift_counterexample(p, linked, &mut c);
+            Some(c)
+        })),
+    }
+}
+
+/// The verdict of a proof: certified, or certified but for strips at excluded ends.
+fn certified(c: certify::Certified, summary: SampleSummary) -> Verdict {
+    let status = if c.uncovered.is_empty() {
+        Status::Certified
+    } else {
+        Status::CertifiedExcept
+    };
+    let mut v = Verdict::new(status);
+    (v.proofs, v.uncovered, v.certificates) = (c.proofs, c.uncovered, c.certificates);
+    v.samples = Some(summary);
+    v
 }
 
 /// The verdict when no proof was found: a prover's point that re-checks falsifies the

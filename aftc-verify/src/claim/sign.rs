@@ -9,7 +9,10 @@
 //! 2. `p = m·q` with `m` the monomial content, of known sign;
 //! 3. `p = f·q` for a fact `f` that divides `p` exactly;
 //! 4. `p = Σ_k v^k R_k` for a variable `v >= 0` (or one in even powers only), every `R_k >= 0`;
-//! 5. an outward-rounded interval enclosure of `p` over the domain's hull.
+//! 5. an outward-rounded interval enclosure of `p` over the domain's hull;
+//! 6. `p = c·r + q` for a root `r = sqrt(x / w)`: `c >= 0` and `c²x − q²w >= 0`;
+//! 7. `p = c·v + q` and a fact `c_f·v + q_f >= 0` linear in the same variable: `v`
+//!    eliminated (`|c_f|·q − |c|·q_f >= 0`, `c_f ≠ 0` and `c` of the same sign).
 //!
 //! Every step is exact algebra or rigorous interval arithmetic; what a proof used is
 //! reported with [`Prover::describe`].
@@ -124,6 +127,8 @@ pub struct Prover {
     pub sign_what: Vec<String>,
     /// The facts.
     pub facts: Vec<Fact>,
+    /// The `sqrt` atoms: `(variable r, x, w)` with `r = sqrt(x / w)` and `w > 0`.
+    pub roots: Vec<(usize, Poly, Poly)>,
     budget: usize,
     depth: usize,
 }
@@ -132,6 +137,9 @@ type Proof = Option<BTreeSet<Used>>;
 
 /// Steps allowed for one [`Prover::prove`].
 const BUDGET: usize = 4000;
+/// The deepest step at which a fact eliminates a variable (each elimination tries every
+/// fact, so deeper ones would spend the budget on goals that fail).
+const MAX_ELIMINATION_DEPTH: usize = 2;
 /// The deepest nesting of the steps (each a division or grouping of the one above).
 const MAX_DEPTH: usize = 48;
 
@@ -148,6 +156,7 @@ impl Prover {
             hull,
             sign_what,
             facts,
+            roots: Vec::new(),
             budget: BUDGET,
             depth: 0,
         }
@@ -214,7 +223,9 @@ impl Prover {
             .or_else(|| self.by_content(p, strict))
             .or_else(|| self.by_division(p, strict))
             .or_else(|| self.by_grouping(p, strict))
-            .or_else(|| self.by_interval(p, strict));
+            .or_else(|| self.by_interval(p, strict))
+            .or_else(|| self.by_squaring(p, strict))
+            .or_else(|| self.by_elimination(p, strict));
         self.depth -= 1;
         proof
     }
@@ -320,6 +331,74 @@ impl Prover {
             used.extend(self.go(r, strict && k == 0)?);
         }
         Some(used)
+    }
+
+    /// `p = c·r + q` for a root `r = sqrt(x / w)` (`c`, `q` free of `r`): `c >= 0` and
+    /// `c²·x − q²·w >= 0` give `c·r >= |q| >= −q` (strictly: `c > 0` and `> 0`).
+    fn by_squaring(&mut self, p: &Poly, strict: bool) -> Proof {
+        for k in 0..self.roots.len() {
+            let (r, x, w) = self.roots[k].clone();
+            if p.degree_in(r) != 1 {
+                continue;
+            }
+            let groups = split_by(p, r);
+            let zero = Poly::zero(p.n_vars());
+            let c = groups.get(&1).unwrap_or(&zero);
+            let q = groups.get(&0).unwrap_or(&zero);
+            let squares = c.pow(2).mul(&x).sub(&q.pow(2).mul(&w));
+            if squares.degree_in(r) > 0 {
+                continue;
+            }
+            let Some(mut used) = self.go(c, strict) else {
+                continue;
+            };
+            if let Some(u) = self.go(&squares, strict) {
+                used.extend(u);
+                return Some(used);
+            }
+        }
+        None
+    }
+
+    /// `p = c·v + q` and a fact `f = c_f·v + q_f >= 0`, both linear in a variable `v`
+    /// (an atom: `ln(…) <= arg − 1`), with `c_f ≠ 0` and `c` of one sign: then
+    /// `|c_f|·p = |c|·f + (|c_f|·q − |c|·q_f)`, and the last, free of `v`, `>= 0` gives `p >= 0`.
+    fn by_elimination(&mut self, p: &Poly, strict: bool) -> Proof {
+        if self.depth > MAX_ELIMINATION_DEPTH {
+            return None;
+        }
+        let zero = Poly::zero(p.n_vars());
+        let part = |g: &BTreeMap<u32, Poly>, k| g.get(&k).unwrap_or(&zero).clone();
+        for k in 0..self.facts.len() {
+            for v in (0..p.n_vars()).filter(|&v| p.degree_in(v) == 1) {
+                if self.facts[k].poly.degree_in(v) != 1 {
+                    continue;
+                }
+                let (gp, gf) = (split_by(p, v), split_by(&self.facts[k].poly, v));
+                let (c, q, cf, qf) = (part(&gp, 1), part(&gp, 0), part(&gf, 1), part(&gf, 0));
+                for flip in [false, true] {
+                    let (c, cf) = if flip {
+                        (c.negated(), cf.negated())
+                    } else {
+                        (c.clone(), cf.clone())
+                    };
+                    let Some(mut used) = self.go(&cf, true) else {
+                        continue;
+                    };
+                    let Some(u) = self.go(&c, false) else {
+                        continue;
+                    };
+                    let rest = cf.mul(&q).sub(&c.mul(&qf));
+                    if let Some(r) = self.go(&rest, strict) {
+                        used.extend(u);
+                        used.extend(r);
+                        used.insert(Used::Fact(k));
+                        return Some(used);
+                    }
+                }
+            }
+        }
+        None
     }
 
     fn by_interval(&self, p: &Poly, strict: bool) -> Proof {
