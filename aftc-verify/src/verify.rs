@@ -529,6 +529,7 @@ fn proof_summary(p: &claim::Proof) -> String {
     use claim::Proof as P;
     match p {
         P::Linked { links } => format!("{} links substituted", links.len()),
+        P::Case { side } => format!("case {side}"),
         P::Generalized { replaced } => format!("{} |X| arguments free", replaced.len()),
         P::Sign { facts, .. } => format!("exact, {} facts", facts.len()),
         P::FactProducts { products, .. } => format!("{products} products of facts, exact"),
@@ -564,6 +565,7 @@ fn from(facts: &[String]) -> String {
 fn proof_detail(p: &claim::Proof) -> String {
     use claim::Proof as P;
     match p {
+        P::Case { side } => format!("in the case {side}:"),
         P::Linked { links } => format!(
             "proven in the closed loop's coordinates, where {}",
             links.join("; ")

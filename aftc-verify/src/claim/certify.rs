@@ -1,6 +1,7 @@
 //! Certification of a claim's margin; see the module doc of [`crate::claim`].
 
 use super::defined::{Need, Obligation};
+use super::domain::DomainError;
 use super::facts::{coordinate_prover, structural_sign, x_prover};
 use super::frac::{Algebra, Frac, split_content};
 use super::inline::{free_symbols, substitute};
@@ -12,8 +13,9 @@ use crate::interval::{BnbOutcome, BnbSettings, Strip, prove_nonneg};
 use crate::poly::{Poly, Rat, int};
 use crate::sos::{Certificate, CertifySettings, Method, certify_box};
 use aftc_core::expr::num::{enclose, format_rat};
-use aftc_core::expr::{Builtin, Graph, Id, Sym};
+use aftc_core::expr::{Builtin, Callee, Graph, Id, Node, Sym};
 use num_traits::One;
+use std::cmp::Ordering;
 
 /// The most coefficients of a Bernstein patch (the product of the degrees plus one).
 const MAX_BERNSTEIN: usize = 4096;
@@ -62,8 +64,82 @@ struct Residual {
 }
 
 /// Certifies the margin of `p` (see [`crate::claim`]): first that the claim is defined on
-/// its domain (`obligations`), then that its margin is nonnegative (positive).
+/// its domain (`obligations`), then that its margin is nonnegative (positive). Where the
+/// claim holds `sign(x)` of a domain variable whose interval has 0 inside, by cases:
+/// `x < 0`, `x = 0`, `x > 0`, in each of which `sign(x)` is a constant.
 pub fn certify(
+    p: &mut Problem,
+    s: &Settings,
+    obligations: &[Obligation],
+) -> Result<Certified, NotCertified> {
+    match sign_split(p, obligations) {
+        Some(k) => by_cases(p, s, obligations, k),
+        None => certify_whole(p, s, obligations),
+    }
+}
+
+/// A domain variable `x` whose `sign(x)` the claim holds, with 0 inside its hull.
+fn sign_split(p: &Problem, obligations: &[Obligation]) -> Option<usize> {
+    let mut roots = vec![p.lhs, p.rhs];
+    roots.extend(obligations.iter().map(|o| o.g));
+    let (g, vars) = (&p.graph, &p.domain.vars);
+    let mut seen = std::collections::HashSet::new();
+    while let Some(id) = roots.pop() {
+        if !seen.insert(id) {
+            continue;
+        }
+        roots.extend(g.children(id));
+        let Node::Call(Callee::Builtin(Builtin::Sign), args) = g.node(id) else {
+            continue;
+        };
+        let Node::Var(s) = g.node(args[0]) else {
+            continue;
+        };
+        let k = vars.iter().position(|v| v.sym == *s);
+        if let Some(k) = k.filter(|&k| vars[k].hull.lo() < 0.0 && vars[k].hull.hi() > 0.0) {
+            return Some(k);
+        }
+    }
+    None
+}
+
+/// [`certify_whole`] on each side of 0 of variable `k` (a side the domain leaves empty is
+/// no case); the first case that fails is the result, its side named.
+fn by_cases(
+    p: &Problem,
+    s: &Settings,
+    obligations: &[Obligation],
+    k: usize,
+) -> Result<Certified, NotCertified> {
+    let name = p.domain.vars[k].name.clone();
+    let mut out = Certified::default();
+    for (side, rel) in [
+        (Ordering::Less, "<"),
+        (Ordering::Equal, "="),
+        (Ordering::Greater, ">"),
+    ] {
+        let mut q = p.clone();
+        (q.linked, q.generalized) = (None, None);
+        let text = format!("{name} {rel} 0");
+        q.domain = match p.domain.side_of_zero(&mut q.graph, k, side) {
+            Ok(d) => d,
+            Err(DomainError::Empty { .. }) => continue,
+            Err(e) => return Err(fail(format!("where {text}: {e}"))),
+        };
+        let c = certify_whole(&mut q, s, obligations).map_err(|e| NotCertified {
+            reason: format!("where {text}: {}", e.reason),
+            ..e
+        })?;
+        out.proofs.push(Proof::Case { side: text });
+        out.proofs.extend(c.proofs);
+        out.uncovered.extend(c.uncovered);
+        out.certificates.extend(c.certificates);
+    }
+    Ok(out)
+}
+
+/// [`certify`] without cases.
+fn certify_whole(
     p: &mut Problem,
     s: &Settings,
     obligations: &[Obligation],
@@ -159,6 +235,7 @@ impl Run<'_> {
     /// Proves `margin >= 0` (`> 0` when `self.strict`) on the domain.
     fn margin(&mut self, p: &mut Problem, margin: Id) -> Result<(), NotCertified> {
         let margin = rewrite::canonical(&mut p.graph, margin, &p.domain);
+        canonical_ends(p);
         match self.structural(p, margin) {
             Ok(list) => {
                 for r in list {
@@ -574,6 +651,19 @@ fn den_sign(
         facts.extend(prover.describe(&u));
     }
     Ok((sign, facts))
+}
+
+/// The domain's ends and assumptions in the form [`rewrite::canonical`] gives the margin,
+/// so that the facts they give share its atoms (`sin(2t)` as `2 sin t cos t`).
+fn canonical_ends(p: &mut Problem) {
+    let d = p.domain.clone();
+    for v in &mut p.domain.vars {
+        v.lo = rewrite::canonical(&mut p.graph, v.lo, &d);
+        v.hi = rewrite::canonical(&mut p.graph, v.hi, &d);
+    }
+    for a in &mut p.domain.assume {
+        a.g = rewrite::canonical(&mut p.graph, a.g, &d);
+    }
 }
 
 /// A checked fact-products certificate of `n >= 0` (`> 0`).

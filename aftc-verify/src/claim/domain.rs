@@ -18,6 +18,7 @@ use crate::poly::{Rat, exact, int};
 use crate::sample;
 use aftc_core::expr::ast::Rel;
 use aftc_core::expr::{Builtin, Callee, Constant, Graph, Id, Node, Sym};
+use std::cmp::Ordering;
 use std::collections::HashMap;
 
 /// How a variable is parametrised by its coordinate.
@@ -163,6 +164,35 @@ impl Domain {
             vars,
             assume: kept,
         })
+    }
+
+    /// The domain with variable `k` on one side of 0: below it (`x < 0`), at it
+    /// (`x = 0`) or above it (`x > 0`), by [`Ordering`] (the other ends as they are).
+    pub fn side_of_zero(
+        &self,
+        g: &mut Graph,
+        k: usize,
+        side: Ordering,
+    ) -> Result<Domain, DomainError> {
+        let zero = g.int(0);
+        let mut raw: Vec<RawVar> = self.vars.iter().cloned().map(raw_of).collect();
+        let v = &mut raw[k];
+        match side {
+            Ordering::Less => (v.3, v.5) = (zero, true),
+            Ordering::Equal => (v.2, v.3, v.4, v.5) = (zero, zero, false, false),
+            Ordering::Greater => (v.2, v.4) = (zero, true),
+        }
+        let assume: Vec<_> = (self.assume.iter())
+            .map(|a| {
+                (
+                    a.g,
+                    if a.strict { Rel::Gt } else { Rel::Ge },
+                    zero,
+                    a.text.clone(),
+                )
+            })
+            .collect();
+        Domain::new(g, raw, &assume)
     }
 
     /// The variables' symbols, in order.

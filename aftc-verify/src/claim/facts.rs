@@ -79,6 +79,7 @@ pub fn x_prover(alg: &mut Algebra<'_>, d: &Domain) -> Prover {
         }
     }
     let mut prover = Prover::new(signs, hull, what, facts);
+    prover.trig = alg.sine_cosine_pairs().to_vec();
     for k in 0..alg.atoms.len() {
         let more = atom_facts(alg, &mut prover, k);
         prover.facts.extend(more);

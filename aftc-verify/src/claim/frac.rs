@@ -490,23 +490,35 @@ impl<'g> Algebra<'g> {
 
     /// `p` with every `sin(a)^(2j+r)` (paired with `cos(a)`) as `sin(a)^r (1 − cos(a)²)^j`.
     fn sines_to_cosines(&self, p: &Poly) -> Poly {
-        let mut p = p.clone();
-        for &(s, c) in &self.sin_cos {
-            if p.degree_in(s) < 2 {
-                continue;
-            }
-            let one_minus = Poly::one(self.n).sub(&Poly::var(c, self.n).pow(2));
-            let mut out = Poly::zero(self.n);
-            for (e, k) in p.terms() {
-                let mut e = e.to_vec();
-                let j = e[s] / 2;
-                e[s] %= 2;
-                out = out.add(&Poly::monomial(e, k.clone()).mul(&one_minus.pow(j)));
-            }
-            p = out;
-        }
-        p
+        sines_to_cosines(p, &self.sin_cos)
     }
+
+    /// The `(sin, cos)` variable pairs of equal arguments (`sin² + cos² = 1` between them).
+    pub fn sine_cosine_pairs(&self) -> &[(usize, usize)] {
+        &self.sin_cos
+    }
+}
+
+/// `p` with `sin² = 1 − cos²` applied for each `(sin, cos)` variable pair: its normal form
+/// modulo `sin² + cos² − 1` (degree in each sine at most 1).
+pub fn sines_to_cosines(p: &Poly, pairs: &[(usize, usize)]) -> Poly {
+    let n = p.n_vars();
+    let mut p = p.clone();
+    for &(s, c) in pairs {
+        if p.degree_in(s) < 2 {
+            continue;
+        }
+        let one_minus = Poly::one(n).sub(&Poly::var(c, n).pow(2));
+        let mut out = Poly::zero(n);
+        for (e, k) in p.terms() {
+            let mut e = e.to_vec();
+            let j = e[s] / 2;
+            e[s] %= 2;
+            out = out.add(&Poly::monomial(e, k.clone()).mul(&one_minus.pow(j)));
+        }
+        p = out;
+    }
+    p
 }
 
 /// Whether two calls apply the same function to equal fractions (terms in any order).

@@ -503,6 +503,12 @@ pub enum Proof {
         /// The links, `var = value (why)`.
         links: Vec<String>,
     },
+    /// The rest of the proof, up to the next case, is of the claim where a domain variable
+    /// is on one side of 0 (the cases together cover its interval).
+    Case {
+        /// `x < 0`, `x = 0` or `x > 0`.
+        side: String,
+    },
     /// The rest of the proof is of the margin with each `|X|` argument `X` a free real
     /// variable ([`generalize`]), which implies the claim.
     Generalized {
@@ -573,6 +579,7 @@ impl Proof {
     pub fn method(&self) -> String {
         match self {
             Proof::Linked { .. } => "on the links".into(),
+            Proof::Case { .. } => "by cases".into(),
             Proof::Generalized { .. } => "generalized".into(),
             Proof::Sign { .. } => "sign analysis".into(),
             Proof::FactProducts { .. } => "fact products (LP)".into(),

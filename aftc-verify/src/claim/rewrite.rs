@@ -4,7 +4,8 @@
 //! - `sqrt(X^(2k)) = |X|^k`, `sqrt(X·Y) = sqrt(X)·sqrt(Y)` for squares, `|X·Y| = |X|·|Y|`,
 //!   `|−X| = |X|`, `sign(X·Y) = sign(X)·sign(Y)`, `sign(−X) = −sign(X)`;
 //! - `|X|`, `sign(X)` of an `X` of known sign (`|X| = X` where `X >= 0`, `sign(X) = 1` where
-//!   `X > 0`);
+//!   `X > 0`, `sign(X) = 0` where `X = 0`), `max(A, B)`, `min(A, B)` where `A − B` has a
+//!   known sign;
 //! - `ln(exp(X)) = X`, `exp(ln(X)) = X`, `ln(X·Y) = ln X + ln Y` and `ln(X^n) = n ln X` where
 //!   `X, Y > 0`;
 //! - `sin(A ± B)`, `cos(A ± B)` expanded, `2X` read as `X + X`.
@@ -42,8 +43,9 @@ fn call(g: &mut Graph, f: Builtin, x: Id) -> Id {
     g.builtin(f, &[x])
 }
 
-/// Whether `x` is positive (`strict`) or nonnegative everywhere on the domain.
-fn known(g: &Graph, x: Id, d: &Domain, strict: bool) -> Option<Sign> {
+/// `Some(true)` where `x` is nonnegative everywhere on the domain (positive when
+/// `strict`), `Some(false)` where it is nonpositive (negative), `None` when neither is known.
+fn known(g: &Graph, x: Id, d: &Domain, strict: bool) -> Option<bool> {
     let s = structural_sign(g, x, d);
     let flipped = Sign {
         neg: s.pos,
@@ -51,9 +53,9 @@ fn known(g: &Graph, x: Id, d: &Domain, strict: bool) -> Option<Sign> {
         pos: s.neg,
     };
     if s.at_least(strict) {
-        Some(Sign::POS)
+        Some(true)
     } else if flipped.at_least(strict) {
-        Some(flipped)
+        Some(false)
     } else {
         None
     }
@@ -76,9 +78,26 @@ fn builtin(g: &mut Graph, f: Builtin, args: &[Id], d: &Domain) -> Option<Id> {
             let (fa, fb) = (call(g, f, a), call(g, f, b));
             Some(g.mul(fa, fb))
         }
-        (Builtin::Abs, _) => known(g, x, d, false).map(|s| if s.pos { x } else { g.neg(x) }),
-        (Builtin::Sign, _) => known(g, x, d, true).map(|s| g.int(if s.pos { 1 } else { -1 })),
+        (Builtin::Abs, _) => known(g, x, d, false).map(|up| if up { x } else { g.neg(x) }),
+        (Builtin::Sign, _)
+            if {
+                let s = structural_sign(g, x, d);
+                !s.neg && !s.pos
+            } =>
+        {
+            Some(g.int(0))
+        }
+        (Builtin::Sign, _) => known(g, x, d, true).map(|up| g.int(if up { 1 } else { -1 })),
         (Builtin::Sqrt, _) => root(g, x),
+        (Builtin::Max | Builtin::Min, _) if args.len() == 2 => {
+            let diff = g.sub(args[0], args[1]);
+            let first_larger = known(g, diff, d, false)?;
+            Some(if first_larger == (f == Builtin::Max) {
+                args[0]
+            } else {
+                args[1]
+            })
+        }
         (Builtin::Ln, Node::Call(Callee::Builtin(Builtin::Exp), a)) => Some(a[0]),
         (Builtin::Exp, Node::Call(Callee::Builtin(Builtin::Ln), a)) => Some(a[0]),
         (Builtin::Ln, Node::Mul(a, b)) if positive(g, a, d) && positive(g, b, d) => {
@@ -95,7 +114,7 @@ fn builtin(g: &mut Graph, f: Builtin, args: &[Id], d: &Domain) -> Option<Id> {
 }
 
 fn positive(g: &Graph, x: Id, d: &Domain) -> bool {
-    known(g, x, d, true).is_some_and(|s| s.pos)
+    known(g, x, d, true) == Some(true)
 }
 
 /// `sqrt` of a product of even powers (and of a rational square) as `|·|` powers.
@@ -145,4 +164,31 @@ fn angle_sum(g: &mut Graph, f: Builtin, x: Id) -> Option<Id> {
     } else {
         g.sub(p, q)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aftc_core::expr::lower::lower_str;
+
+    /// `text` rewritten on the domain `x ∈ [lo, hi]`, printed.
+    fn rewritten(text: &str, lo: f64, hi: f64) -> String {
+        let mut g = Graph::new();
+        let (l, h) = (g.num(lo), g.num(hi));
+        let raw = vec![(g.sym("x"), "x".to_string(), l, h, false, false)];
+        let d = Domain::new(&mut g, raw, &[]).unwrap();
+        let e = lower_str(&mut g, text).unwrap();
+        let r = canonical(&mut g, e, &d);
+        g.print(r)
+    }
+
+    #[test]
+    fn signs_of_negative_arguments_are_negative() {
+        assert_eq!(rewritten("abs(x)", -2.0, -1.0), rewritten("-x", -2.0, -1.0));
+        assert_eq!(rewritten("sign(x)", -2.0, -1.0), "-1");
+        assert_eq!(rewritten("sign(x)", 1.0, 2.0), "1");
+        assert_eq!(rewritten("max(x, 0)", -2.0, 0.0), "0");
+        assert_eq!(rewritten("min(x, 0)", 0.0, 2.0), "0");
+        assert_eq!(rewritten("max(x, 0)", -2.0, 2.0), "max(x, 0)");
+    }
 }

@@ -10,14 +10,15 @@
 //! 3. `p = f·q` for a fact `f` that divides `p` exactly;
 //! 4. `p = Σ_k v^k R_k` for a variable `v >= 0` (or one in even powers only), every `R_k >= 0`;
 //! 5. an outward-rounded interval enclosure of `p` over the domain's hull;
-//! 6. `p = c·r + q` for a root `r = sqrt(x / w)`: `c >= 0` and `c²x − q²w >= 0`;
-//! 7. `p = c·v + q` and a fact `c_f·v + q_f >= 0` linear in the same variable: `v`
+//! 6. `p = c·f + r` for a fact `f`, a number `c > 0` and `r >= 0` term by term;
+//! 7. `p = c·r + q` for a root `r = sqrt(x / w)`: `c >= 0` and `c²x − q²w >= 0`;
+//! 8. `p = c·v + q` and a fact `c_f·v + q_f >= 0` linear in the same variable: `v`
 //!    eliminated (`|c_f|·q − |c|·q_f >= 0`, `c_f ≠ 0` and `c` of the same sign).
 //!
 //! Every step is exact algebra or rigorous interval arithmetic; what a proof used is
 //! reported with [`Prover::describe`].
 
-use crate::claim::frac::{divide_exact, split_content};
+use crate::claim::frac::{divide_exact, sines_to_cosines, split_content};
 use crate::interval::Interval;
 use crate::poly::{Poly, Rat};
 use num_traits::{Signed, Zero};
@@ -127,6 +128,9 @@ pub struct Prover {
     pub sign_what: Vec<String>,
     /// The facts.
     pub facts: Vec<Fact>,
+    /// The `(sin, cos)` variable pairs of equal arguments: `p = f·q` is also accepted
+    /// modulo `sin² + cos² = 1`.
+    pub trig: Vec<(usize, usize)>,
     /// The `sqrt` atoms: `(variable r, x, w)` with `r = sqrt(x / w)` and `w > 0`.
     pub roots: Vec<(usize, Poly, Poly)>,
     budget: usize,
@@ -157,6 +161,7 @@ impl Prover {
             sign_what,
             facts,
             roots: Vec::new(),
+            trig: Vec::new(),
             budget: BUDGET,
             depth: 0,
         }
@@ -224,6 +229,7 @@ impl Prover {
             .or_else(|| self.by_division(p, strict))
             .or_else(|| self.by_grouping(p, strict))
             .or_else(|| self.by_interval(p, strict))
+            .or_else(|| self.by_subtraction(p, strict))
             .or_else(|| self.by_squaring(p, strict))
             .or_else(|| self.by_elimination(p, strict));
         self.depth -= 1;
@@ -293,7 +299,9 @@ impl Prover {
             if f.poly.degree() == 0 || f.poly.degree() > p.degree() || (strict && !f.strict) {
                 continue;
             }
-            let Some(q) = divide_exact(p, &f.poly) else {
+            let Some(q) =
+                divide_exact(p, &f.poly).or_else(|| divide_modulo(p, &f.poly, &self.trig))
+            else {
                 continue;
             };
             if let Some(mut used) = self.go(&q, strict) {
@@ -331,6 +339,31 @@ impl Prover {
             used.extend(self.go(r, strict && k == 0)?);
         }
         Some(used)
+    }
+
+    /// `p = c·f + r` for a fact `f`, a number `c > 0` that cancels one of `f`'s terms in
+    /// `p`, and `r` of known sign term by term (`k_b + z = (k_b − z) + 2z` from `z > 0`).
+    fn by_subtraction(&mut self, p: &Poly, strict: bool) -> Proof {
+        if self.depth > MAX_ELIMINATION_DEPTH {
+            return None;
+        }
+        for k in 0..self.facts.len() {
+            let f = &self.facts[k];
+            if f.poly.degree() == 0 {
+                continue;
+            }
+            let ratio = f.poly.terms().find_map(|(e, cf)| {
+                let c = p.coeff(e) / cf;
+                (e.iter().any(|&k| k > 0) && c.is_positive()).then_some(c)
+            });
+            let Some(c) = ratio else { continue };
+            let (rest, fstrict) = (p.sub(&f.poly.scale(&c)), f.strict);
+            if let Some(mut used) = self.termwise(&rest, strict && !fstrict) {
+                used.insert(Used::Fact(k));
+                return Some(used);
+            }
+        }
+        None
     }
 
     /// `p = c·r + q` for a root `r = sqrt(x / w)` (`c`, `q` free of `r`): `c >= 0` and
@@ -410,6 +443,31 @@ impl Prover {
         };
         ok.then(|| BTreeSet::from([Used::Interval]))
     }
+}
+
+/// The most terms of a fact divided modulo the trigonometric relations.
+const MAX_MODULO_TERMS: usize = 12;
+
+/// `q` with `p ≡ f·q` modulo `sin² + cos² = 1` (`pairs`), for `f = a·v + b` with `a` a
+/// number: the remainder `p(v = −b/a)` must reduce to 0.
+fn divide_modulo(p: &Poly, f: &Poly, pairs: &[(usize, usize)]) -> Option<Poly> {
+    if pairs.is_empty() || f.n_terms() > MAX_MODULO_TERMS {
+        return None;
+    }
+    let v = (0..f.n_vars())
+        .find(|&v| f.degree_in(v) == 1 && p.degree_in(v) > 0 && split_by(f, v)[&1].degree() == 0)?;
+    let gf = split_by(f, v);
+    let a = gf[&1].terms().next()?.1.clone();
+    let zero = Poly::zero(f.n_vars());
+    let root = gf.get(&0).unwrap_or(&zero).scale(&(-a.recip()));
+    let mut rem = Poly::zero(p.n_vars());
+    for (k, pk) in split_by(p, v) {
+        rem = rem.add(&pk.mul(&root.pow(k)));
+    }
+    if !sines_to_cosines(&rem, pairs).is_zero() {
+        return None;
+    }
+    divide_exact(&p.sub(&rem), f)
 }
 
 /// `p = Σ_k v^k R_k`: the `R_k` by exponent `k`.
