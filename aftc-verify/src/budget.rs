@@ -170,6 +170,20 @@ pub fn seconds_left() -> f64 {
     })
 }
 
+/// The active budget with `fraction` of its time left (its memory as it is): the budget of
+/// a first attempt that must leave time for a second. Outside any scope, unlimited time.
+pub fn share(fraction: f64) -> Budget {
+    let memory_mb = ACTIVE.with(|a| {
+        a.borrow()
+            .as_ref()
+            .map_or(f64::INFINITY, |a| a.budget.memory_mb)
+    });
+    Budget {
+        seconds: seconds_left() * fraction,
+        memory_mb,
+    }
+}
+
 /// [`check_at`] for a step that needs no name.
 ///
 /// # Errors

@@ -3,7 +3,7 @@
 use super::defined::{Need, Obligation};
 use super::domain::DomainError;
 use super::facts::{coordinate_prover, structural_sign, x_prover};
-use super::frac::{Algebra, Frac, split_content};
+use super::frac::{Algebra, Frac, sines_to_cosines, split_content};
 use super::inline::{free_symbols, substitute};
 use super::sign::{Prover, Sign};
 use super::tape::ExprFn;
@@ -273,12 +273,20 @@ impl Run<'_> {
             .frac(margin)
             .ok_or("the margin has no rational form over its atoms")?;
         crate::budget::check_at("the rational form").map_err(|e| e.to_string())?;
-        if m.terms.is_empty() && strict {
+        let zero = m.terms.is_empty() || zero_modulo_trig(&mut alg, p.domain.syms(), &roots);
+        if zero && strict {
             self.zero_margin = true;
             return Err(
                 "the margin is identically 0 (exact algebra): a strict claim fails everywhere"
                     .into(),
             );
+        }
+        if zero {
+            self.out.proofs.push(Proof::Sign {
+                piece: "margin, identically 0 once expanded (with sin² + cos² = 1)".into(),
+                facts: Vec::new(),
+            });
+            return Ok(Vec::new());
         }
         let mut prover = x_prover(&mut alg, &p.domain);
         let exact_steps = self.s.structural;
@@ -628,6 +636,29 @@ fn termwise(
     facts.dedup();
     some_strict.then_some(facts)
 }
+
+/// Whether the margin (`roots[0]`) is 0 as one fraction whose numerator, formed without
+/// reducing products by `sin² + cos² = 1`, reduces to 0 by it afterwards (the reduction
+/// during products breaks exact cancellations of denominators such as `1 + 0.1 x²` with
+/// `x = z + sin t`). Only tried where `alg` pairs sines with cosines.
+fn zero_modulo_trig(alg: &mut Algebra<'_>, syms: Vec<Sym>, roots: &[Id]) -> bool {
+    if alg.sine_cosine_pairs().is_empty() {
+        return false;
+    }
+    let share = crate::budget::share(TRIG_SHARE);
+    let (zero, over) = crate::budget::scope(share, || {
+        let mut plain = Algebra::new(alg.graph_mut(), syms, roots).unreduced();
+        let Some(m) = plain.frac(roots[0]) else {
+            return false;
+        };
+        let (_, n) = plain.single(&m);
+        sines_to_cosines(&n, plain.sine_cosine_pairs()).is_zero()
+    });
+    zero && over.is_none()
+}
+
+/// The share of the time left that [`zero_modulo_trig`] may take.
+const TRIG_SHARE: f64 = 0.1;
 
 /// The sign (`±1`) of a denominator, and the facts that show every factor nonzero.
 fn den_sign(

@@ -47,6 +47,8 @@ pub struct Algebra<'g> {
     sign_abs: Vec<(usize, usize, usize)>,
     /// `(sin atom, cos atom)` pairs of the same argument for `sin² = 1 − cos²`.
     sin_cos: Vec<(usize, usize)>,
+    /// Whether products are reduced by `sin² = 1 − cos²` as they are formed.
+    reduce_trig: bool,
 }
 
 /// Whether the node is not a polynomial operation (an atom), given its children.
@@ -75,6 +77,7 @@ impl<'g> Algebra<'g> {
             memo: HashMap::new(),
             sign_abs: Vec::new(),
             sin_cos: Vec::new(),
+            reduce_trig: true,
         };
         a.merge_equal_atoms();
         a.pair_signs_with_abs();
@@ -468,7 +471,11 @@ impl<'g> Algebra<'g> {
 
     /// Applies `x·sign(x) = |x|`, `|x|² = x²` and `sin² = 1 − cos²` to every monomial.
     fn canonical(&mut self, p: &Poly) -> Poly {
-        let p = self.sines_to_cosines(p);
+        let p = if self.reduce_trig {
+            self.sines_to_cosines(p)
+        } else {
+            p.clone()
+        };
         if self.sign_abs.is_empty() {
             return p;
         }
@@ -491,6 +498,14 @@ impl<'g> Algebra<'g> {
     /// `p` with every `sin(a)^(2j+r)` (paired with `cos(a)`) as `sin(a)^r (1 − cos(a)²)^j`.
     fn sines_to_cosines(&self, p: &Poly) -> Poly {
         sines_to_cosines(p, &self.sin_cos)
+    }
+
+    /// This algebra with `sin² = 1 − cos²` left out of its products (they then keep the
+    /// exact factorizations that the reduction breaks, `g·h/g = h`); [`sines_to_cosines`]
+    /// applies it afterwards.
+    pub fn unreduced(mut self) -> Self {
+        self.reduce_trig = false;
+        self
     }
 
     /// The `(sin, cos)` variable pairs of equal arguments (`sin² + cos² = 1` between them).

@@ -699,27 +699,32 @@ fn run_within(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
         Ok(summary) => summary,
         Err(v) => return *v,
     };
+    let links = p.links();
     let on_links = match p.linked.take() {
         Some(mut linked) => {
-            let out = certify_linked(p, &mut linked, s);
+            // Half the time: the independent relaxation, tried next, must keep the rest.
+            let share = crate::budget::share(LINKED_SHARE);
+            let (out, _) =
+                crate::budget::scope(share, || certify_linked(p, &links, &mut linked, s));
             p.linked = Some(linked);
-            out
+            Some(out)
         }
-        None => Err(None),
+        None => None,
     };
     let failed_on_links = match on_links {
-        Ok(c) => return certified(c, summary),
-        Err(Some(c)) => return falsified(c),
-        Err(None) => p.linked.is_some(),
+        Some(Ok(c)) => return certified(c, summary),
+        Some(Err((Some(c), _))) => return falsified(c),
+        Some(Err((None, why))) => Some(why),
+        None => None,
     };
     let obligations = p.obligations();
     match certify::certify(p, s, &obligations) {
         Ok(c) => certified(c, summary),
         Err(mut f) => {
-            if failed_on_links {
+            if let Some(why) = failed_on_links {
                 f.reason = format!(
-                    "in the closed loop's coordinates ({}) and with the linked variables independent: {}",
-                    p.links().join("; "),
+                    "in the closed loop's coordinates ({}): {why}; with the linked variables independent: {}",
+                    links.join("; "),
                     f.reason
                 );
             }
@@ -728,26 +733,34 @@ fn run_within(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
     }
 }
 
-/// The claim proven in the closed loop's own coordinates: on `linked`, `p` with its links
-/// substituted (every point it covers is one the closed loop can reach, which is what the
-/// claim is about). `Err(Some(c))` is a counterexample a prover met there (in `p`'s
-/// variables); `Err(None)` that no proof was found.
+/// The share of a claim's time left that the proof on its links may take.
+const LINKED_SHARE: f64 = 0.5;
+
+/// The claim proven in the closed loop's own coordinates: on `linked`, `p` with its
+/// `links` substituted (every point it covers is one the closed loop can reach, which is
+/// what the claim is about). The error holds a counterexample a prover met there (in `p`'s
+/// variables), if any, and why no proof was found.
 fn certify_linked(
     p: &Problem,
+    links: &[String],
     linked: &mut Problem,
     s: &Settings,
-) -> Result<certify::Certified, Option<Counterexample>> {
+) -> Result<certify::Certified, (Option<Counterexample>, String)> {
     let obligations = linked.obligations();
     match certify::certify(linked, s, &obligations) {
         Ok(mut c) => {
-            c.proofs.insert(0, Proof::Linked { links: p.links() });
+            let links = links.to_vec();
+            c.proofs.insert(0, Proof::Linked { links });
             Ok(c)
         }
-        Err(f) => Err(f.point.and_then(|x| {
-            let mut c = falsify::confirmed(linked, x)?;
-            lift_counterexample(p, linked, &mut c);
-            Some(c)
-        })),
+        Err(f) => {
+            let c = f.point.and_then(|x| {
+                let mut c = falsify::confirmed(linked, x)?;
+                lift_counterexample(p, linked, &mut c);
+                Some(c)
+            });
+            Err((c, f.reason))
+        }
     }
 }
 

@@ -447,11 +447,13 @@ impl Prover {
 
 /// The most terms of a fact divided modulo the trigonometric relations.
 const MAX_MODULO_TERMS: usize = 12;
+/// The most terms of a polynomial divided modulo them.
+const MAX_MODULO_DIVIDEND: usize = 64;
 
 /// `q` with `p ≡ f·q` modulo `sin² + cos² = 1` (`pairs`), for `f = a·v + b` with `a` a
 /// number: the remainder `p(v = −b/a)` must reduce to 0.
 fn divide_modulo(p: &Poly, f: &Poly, pairs: &[(usize, usize)]) -> Option<Poly> {
-    if pairs.is_empty() || f.n_terms() > MAX_MODULO_TERMS {
+    if pairs.is_empty() || f.n_terms() > MAX_MODULO_TERMS || p.n_terms() > MAX_MODULO_DIVIDEND {
         return None;
     }
     let v = (0..f.n_vars())
