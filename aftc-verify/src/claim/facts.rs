@@ -166,6 +166,9 @@ fn atom_facts(alg: &mut Algebra<'_>, prover: &mut Prover, k: usize) -> Vec<Fact>
         if b == Builtin::Ln {
             out.extend(log_side_facts(prover, &a, x, w, &text));
         }
+        if let Some(pi) = pi_atom(alg) {
+            out.extend(angle_facts(prover, b, var, (x, w), &pi, &text));
+        }
     }
     let range = match b {
         Builtin::Tanh | Builtin::Sign | Builtin::Sin | Builtin::Cos => {
@@ -211,6 +214,58 @@ fn atom_facts(alg: &mut Algebra<'_>, prover: &mut Prover, k: usize) -> Vec<Fact>
     };
     out.extend(range);
     out
+}
+
+/// What the range of an angle `x / w` (`w > 0`), proven against the atom `pi`, gives its
+/// `sin`, `cos` or `tan` (the atom, variable `var`): `cos > 0` for `|arg| < π/2`, `sin > 0`
+/// for `0 < arg < π` (`< 0` mirrored), `tan arg >= arg >= 0` for `0 <= arg < π/2` (mirrored).
+/// Signs go into `prover`'s variable signs; the `tan` bounds are returned as facts.
+fn angle_facts(
+    prover: &mut Prover,
+    b: Builtin,
+    var: usize,
+    (x, w): (&Poly, &Poly),
+    pi: &Poly,
+    text: &str,
+) -> Vec<Fact> {
+    if !matches!(b, Builtin::Sin | Builtin::Cos | Builtin::Tan) {
+        return Vec::new();
+    }
+    let two = Poly::constant(Rat::from_integer(2.into()), x.n_vars());
+    let mut holds = |p: Poly, strict: bool| prover.prove(&p, strict).is_some();
+    let (pw, x2) = (pi.mul(w), two.mul(x));
+    let (up, down) = (
+        holds(x.clone(), b == Builtin::Sin),
+        holds(x.negated(), b == Builtin::Sin),
+    );
+    let (half_hi, half_lo) = (holds(pw.sub(&x2), true), holds(pw.add(&x2), true));
+    let (pi_hi, pi_lo) = (holds(pw.sub(x), true), holds(pw.add(x), true));
+    let a = Poly::var(var, x.n_vars());
+    let mut set = |s: Sign, why: &str| {
+        prover.signs[var] = s;
+        prover.sign_what[var] = sign_text(&format!("{text} ({why})"), s);
+    };
+    match b {
+        Builtin::Cos if half_hi && half_lo => set(Sign::POS, "|arg| < pi/2"),
+        Builtin::Sin if up && pi_hi => set(Sign::POS, "0 < arg < pi"),
+        Builtin::Sin if down && pi_lo => set(Sign::of_num(&int(-1)), "-pi < arg < 0"),
+        Builtin::Tan if up && half_hi => {
+            return vec![fact(
+                a.mul(w).sub(x),
+                false,
+                format!("{text} >= arg >= 0 (0 <= arg < pi/2)"),
+            )];
+        }
+        Builtin::Tan if down && half_lo => {
+            return vec![fact(
+                x.sub(&a.mul(w)),
+                false,
+                format!("{text} <= arg <= 0 (-pi/2 < arg <= 0)"),
+            )];
+        }
+        _ => {}
+    }
+    Vec::new()
 }
 
 /// The polynomial variable of the atom `pi`, if the claim has it.
