@@ -61,13 +61,18 @@ fn known(g: &Graph, x: Id, d: &Domain, strict: bool) -> Option<bool> {
     }
 }
 
+/// `f(x)` with the rewrites at its top applied (for the calls a rewrite makes).
+fn apply(g: &mut Graph, f: Builtin, x: Id, d: &Domain) -> Id {
+    builtin(g, f, &[x], d).unwrap_or_else(|| call(g, f, x))
+}
+
 /// One rewrite at the top of `f(args)`, if one applies.
 fn builtin(g: &mut Graph, f: Builtin, args: &[Id], d: &Domain) -> Option<Id> {
     let x = args[0];
     let node = g.node(x).clone();
     match (f, node) {
         (Builtin::Abs | Builtin::Sign, Node::Neg(a)) => {
-            let inner = call(g, f, a);
+            let inner = apply(g, f, a, d);
             Some(if f == Builtin::Abs {
                 inner
             } else {
@@ -75,7 +80,7 @@ fn builtin(g: &mut Graph, f: Builtin, args: &[Id], d: &Domain) -> Option<Id> {
             })
         }
         (Builtin::Abs | Builtin::Sign, Node::Mul(a, b)) => {
-            let (fa, fb) = (call(g, f, a), call(g, f, b));
+            let (fa, fb) = (apply(g, f, a, d), apply(g, f, b, d));
             Some(g.mul(fa, fb))
         }
         (Builtin::Abs, _) => known(g, x, d, false).map(|up| if up { x } else { g.neg(x) }),
@@ -190,5 +195,10 @@ mod tests {
         assert_eq!(rewritten("max(x, 0)", -2.0, 0.0), "0");
         assert_eq!(rewritten("min(x, 0)", 0.0, 2.0), "0");
         assert_eq!(rewritten("max(x, 0)", -2.0, 2.0), "max(x, 0)");
+        assert_eq!(rewritten("sign(-x)", 1.0, 2.0), "-1");
+        assert_eq!(
+            rewritten("abs(-2*x)", -2.0, -1.0),
+            rewritten("2*(-x)", -2.0, -1.0)
+        );
     }
 }
