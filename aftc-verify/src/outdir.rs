@@ -7,7 +7,9 @@
 //! The previous contents of the destination are replaced as a whole. To keep a mistyped
 //! `--out` from deleting unrelated files, only a directory that aftc wrote (it holds
 //! [`MARKER`]), an older aftc output (`summary.json`, `campaign.json` or `replay.json` at
-//! its top) or an empty directory is replaced.
+//! its top) or an empty directory is replaced, and never one that holds the output of
+//! another aftc command below its top (a directory of its own holding [`MARKER`], such as
+//! `out/campaign` inside `out`): a command never deletes what another command wrote.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -31,6 +33,14 @@ pub enum OutDirError {
         .0.display()
     )]
     Foreign(PathBuf),
+    /// The destination holds the outputs of other aftc commands below its top.
+    #[error(
+        "--out `{}` holds the output of another aftc command ({}), which replacing it \
+         would delete: choose another directory",
+        .0.display(),
+        .1.iter().map(|p| format!("`{}`", p.display())).collect::<Vec<_>>().join(", ")
+    )]
+    HoldsOthers(PathBuf, Vec<PathBuf>),
     /// The destination names no directory that can be replaced (`/`, `..`).
     #[error("--out `{}` cannot be replaced: name a directory", .0.display())]
     NoName(PathBuf),
@@ -71,8 +81,14 @@ impl Staged {
         if dest.exists() && !dest.is_dir() {
             return Err(OutDirError::NotADirectory(dest.into()));
         }
-        if dest.is_dir() && !replaceable(dest)? {
-            return Err(OutDirError::Foreign(dest.into()));
+        if dest.is_dir() {
+            let others = outputs_below(dest)?;
+            if !others.is_empty() {
+                return Err(OutDirError::HoldsOthers(dest.into(), others));
+            }
+            if !replaceable(dest)? {
+                return Err(OutDirError::Foreign(dest.into()));
+            }
         }
         let name = dest
             .file_name()
@@ -145,6 +161,28 @@ fn replaceable(dir: &Path) -> Result<bool, OutDirError> {
     Ok(std::iter::once(MARKER)
         .chain(LEGACY)
         .any(|f| dir.join(f).is_file()))
+}
+
+/// The directories below `dir` (not `dir` itself) that hold [`MARKER`]: outputs of other
+/// aftc commands. Symbolic links are not followed.
+fn outputs_below(dir: &Path) -> Result<Vec<PathBuf>, OutDirError> {
+    let mut found = Vec::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        for entry in std::fs::read_dir(&d).map_err(io(&d))? {
+            let entry = entry.map_err(io(&d))?;
+            if entry.file_type().map_err(io(&d))?.is_dir() {
+                let sub = entry.path();
+                if sub.join(MARKER).is_file() {
+                    found.push(sub);
+                } else {
+                    pending.push(sub);
+                }
+            }
+        }
+    }
+    found.sort();
+    Ok(found)
 }
 
 /// Renames `fresh` to `dest` atomically, exchanging the two when `dest` exists; returns
@@ -245,6 +283,34 @@ mod tests {
         ));
         assert!(foreign.join("holiday.jpg").is_file());
         assert!(Staged::new(&file.join("below-a-file")).is_err());
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn a_directory_holding_another_commands_output_is_refused() {
+        let root = scratch("nested");
+        let outer = root.join("out");
+        let inner = outer.join("campaign");
+        Staged::new(&inner).unwrap().commit().unwrap();
+        // `out` was created as the parent: it is not aftc's output, but holds one.
+        let e = Staged::new(&outer).unwrap_err();
+        assert!(
+            matches!(&e, OutDirError::HoldsOthers(_, o) if o == std::slice::from_ref(&inner)),
+            "{e}"
+        );
+        // Nor is a marked output replaced that holds another one deeper down.
+        std::fs::write(outer.join(MARKER), "written by aftc\n").unwrap();
+        std::fs::create_dir_all(outer.join("a/b")).unwrap();
+        std::fs::rename(&inner, outer.join("a/b/campaign")).unwrap();
+        let e = Staged::new(&outer).unwrap_err();
+        assert!(matches!(&e, OutDirError::HoldsOthers(..)), "{e}");
+        assert!(outer.join("a/b/campaign").join(MARKER).is_file());
+        // Its siblings are untouched by a command writing beside it.
+        Staged::new(&root.join("simulate"))
+            .unwrap()
+            .commit()
+            .unwrap();
+        assert!(outer.join("a/b/campaign").join(MARKER).is_file());
         std::fs::remove_dir_all(root).unwrap();
     }
 }

@@ -54,7 +54,7 @@ fn a_stopped_run_exits_3_and_its_summary_says_what_broke() {
     let d = scratch("stopped");
     let o = aftc(&["simulate", "--mode", "traditional", "--t-end", "20"], &d);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    let s = json(&d.join("out/summary.json"));
+    let s = json(&d.join("out/simulate/summary.json"));
     assert_eq!(s["stop"]["reason"], "left_domain");
     assert_eq!(s["all_bounds_kept"], false);
     let (robot, signal) = (&s["stop"]["robot"], &s["stop"]["signal"]);
@@ -84,7 +84,7 @@ fn a_completed_run_exits_0_with_its_provenance_and_null_errors_after_a_transient
         &d,
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let s = json(&d.join("out/summary.json"));
+    let s = json(&d.join("out/simulate/summary.json"));
     assert_eq!(s["aftc_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(
         s["integrator"],
@@ -128,7 +128,7 @@ fn a_completed_run_exits_0_with_its_provenance_and_null_errors_after_a_transient
             .iter()
             .all(|m| m["max_abs_after_transient"].is_null())
     );
-    let trace = std::fs::read_to_string(d.join("out/trace.csv")).unwrap();
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
     let last = trace.lines().last().unwrap();
     assert!(
         last.starts_with("1.0,"),
@@ -281,14 +281,63 @@ fn another_mode_into_the_same_out_leaves_nothing_of_the_previous_run() {
         aftc(&["simulate", "--t-end", "1"], &d).status.code(),
         Some(0)
     );
-    assert!(d.join("out/fig04.png").is_file());
+    assert!(d.join("out/simulate/fig04.png").is_file());
     let o = aftc(&["simulate", "--mode", "traditional", "--t-end", "1"], &d);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let files = names(&d.join("out"));
+    let files = names(&d.join("out/simulate"));
     assert!(!files.iter().any(|f| f.starts_with("fig04")), "{files:?}");
     assert!(files.iter().any(|f| f == "fig10.png"), "{files:?}");
-    assert_eq!(json(&d.join("out/summary.json"))["mode"], "traditional");
-    assert_eq!(names(&d), ["out"], "no partial directory is left");
+    assert_eq!(
+        json(&d.join("out/simulate/summary.json"))["mode"],
+        "traditional"
+    );
+    assert_eq!(
+        names(&d.join("out")),
+        ["simulate"],
+        "no partial directory is left"
+    );
+}
+
+/// Every command writes into a folder of its own by default, so none deletes another's
+/// results; an `--out` that holds another command's output is refused, naming it, and
+/// left as it was.
+#[test]
+fn no_command_deletes_what_another_command_wrote() {
+    let d = scratch("no-loss");
+    let campaign = ["campaign", "--runs", "1", "--t-end", "1", "--dwell", "1"];
+    assert_eq!(aftc(&campaign, &d).status.code(), Some(0));
+    let o = aftc(&["paper", "--t-end", "0.5"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = aftc(&["simulate", "--t-end", "0.5"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = aftc(&["simulate", "--replay", "0x1", "--t-end", "0.5"], &d);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    assert_eq!(
+        names(&d.join("out")),
+        ["campaign", "paper", "replay", "simulate"]
+    );
+    let before = std::fs::read(d.join("out/campaign/campaign.json")).unwrap();
+    assert!(d.join("out/paper/fig04.png").is_file());
+    assert!(d.join("out/simulate/summary.json").is_file());
+    for out in ["out", "."] {
+        let o = aftc(&["simulate", "--t-end", "0.5", "--out", out], &d);
+        assert_eq!(o.status.code(), Some(1), "--out {out}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("holds the output of another aftc command")
+                && stderr(&o).contains("out/campaign"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    assert_eq!(
+        std::fs::read(d.join("out/campaign/campaign.json")).unwrap(),
+        before
+    );
+    assert!(d.join("out/paper/fig04.png").is_file());
+    assert_eq!(
+        names(&d.join("out")),
+        ["campaign", "paper", "replay", "simulate"]
+    );
 }
 
 #[test]
@@ -299,12 +348,12 @@ fn concurrent_runs_into_one_out_leave_one_whole_run() {
     for c in [a, b] {
         assert!(c.wait_with_output().unwrap().status.success());
     }
-    let s = json(&d.join("out/summary.json"));
-    let rows = std::fs::read_to_string(d.join("out/trace.csv"))
+    let s = json(&d.join("out/simulate/summary.json"));
+    let rows = std::fs::read_to_string(d.join("out/simulate/trace.csv"))
         .unwrap()
         .lines()
         .count();
-    let files = names(&d.join("out"));
+    let files = names(&d.join("out/simulate"));
     if s["mode"] == "traditional" {
         assert_eq!(rows, 102);
         assert!(!files.iter().any(|f| f.starts_with("fig04")), "{files:?}");
@@ -312,7 +361,7 @@ fn concurrent_runs_into_one_out_leave_one_whole_run() {
         assert_eq!(rows, 202);
         assert!(!files.iter().any(|f| f.starts_with("fig10")), "{files:?}");
     }
-    assert_eq!(names(&d), ["out"]);
+    assert_eq!(names(&d.join("out")), ["simulate"]);
 }
 
 /// Reads the child's stderr until a line contains `text`.
@@ -334,8 +383,8 @@ fn wait_for(child: &mut Child, text: &str) -> String {
 #[test]
 fn sigint_writes_a_complete_partial_run_and_exits_130() {
     let d = scratch("sigint");
-    std::fs::create_dir(d.join("out")).unwrap();
-    std::fs::write(d.join("out/summary.json"), "{\"old\": true}").unwrap();
+    std::fs::create_dir_all(d.join("out/simulate")).unwrap();
+    std::fs::write(d.join("out/simulate/summary.json"), "{\"old\": true}").unwrap();
     let mut child = spawn(&["simulate", "--t-end", "40"], &d);
     let progress = wait_for(&mut child, "20 %");
     assert!(
@@ -349,13 +398,13 @@ fn sigint_writes_a_complete_partial_run_and_exits_130() {
     assert!(kill.success());
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
-    let s = json(&d.join("out/summary.json"));
+    let s = json(&d.join("out/simulate/summary.json"));
     assert_eq!(s["stop"]["reason"], "interrupted");
     // The run stops at the time it had reached when the signal came: at the earliest the
     // instant whose progress line was read (8 s).
     let t = s["stop"]["t"].as_f64().unwrap();
     assert!((8.0..40.0).contains(&t), "{t}");
-    let trace = std::fs::read_to_string(d.join("out/trace.csv")).unwrap();
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
     let width = trace.lines().next().unwrap().split(',').count();
     assert!(trace.ends_with('\n'));
     assert!(
@@ -363,7 +412,7 @@ fn sigint_writes_a_complete_partial_run_and_exits_130() {
         "a row is cut"
     );
     assert!(trace.lines().count() > 800);
-    assert_eq!(names(&d), ["out"]);
+    assert_eq!(names(&d.join("out")), ["simulate"]);
 }
 
 /// Peak resident memory of a running process, in kB.
@@ -534,7 +583,7 @@ fn a_run_in_lanes_says_where_the_scalar_kernel_stood_in() {
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let line = String::from_utf8_lossy(&o.stdout).into_owned() + &stderr(&o);
         assert_eq!(line.contains("on the scalar kernel"), fell_back, "{line}");
-        let s = json(&d.join("out/summary.json"));
+        let s = json(&d.join("out/simulate/summary.json"));
         let (f, r) = (
             &s["steps"]["scalar_fallbacks"],
             &s["steps"]["steps_retaken"],

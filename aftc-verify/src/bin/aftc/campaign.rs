@@ -65,7 +65,7 @@ pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miet
     (s.check_ranges()
         .and_then(|()| check_mode(spec, s.mode.as_deref())))
     .unwrap_or_else(|e| checks::usage("simulate", e));
-    let out = Staged::new(&a.out).map_err(err)?;
+    let out = Staged::new(&a.out_dir()).map_err(err)?;
     let lowered = campaign::Lowered::new(spec).map_err(err)?;
     let d = campaign::draw_seed(&lowered, &s, seed).map_err(err)?;
     let settings = Settings {

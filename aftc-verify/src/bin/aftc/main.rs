@@ -107,9 +107,10 @@ struct SimArgs {
     /// Run one variant per value, in parallel: `name=v1,v2,…` or `a+b=v1,v2,…`.
     #[arg(long, allow_negative_numbers = true)]
     sweep: Option<String>,
-    /// Output directory (replaced as a whole when the run is done).
-    #[arg(long, default_value = "out")]
-    out: PathBuf,
+    /// Output directory (replaced as a whole when the run is done) [default: out/simulate;
+    /// with --replay, out/replay].
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Evaluate the robots four at a time in SIMD lanes (faster; the `f64` path, one robot
     /// at a time, is the reference: see the README's Performance section).
     #[arg(long)]
@@ -119,6 +120,18 @@ struct SimArgs {
     replay: Option<u64>,
     #[command(flatten)]
     draw: DrawArgs,
+}
+
+impl SimArgs {
+    /// `--out`, or the default of a run (`out/simulate`) or a replay (`out/replay`): each
+    /// command has a folder of its own beside the others', so none replaces another's.
+    fn out_dir(&self) -> PathBuf {
+        let default = match self.replay {
+            Some(_) => "out/replay",
+            None => "out/simulate",
+        };
+        self.out.clone().unwrap_or_else(|| default.into())
+    }
 }
 
 /// How a campaign draws its runs (also used by `simulate --replay`).

@@ -165,7 +165,7 @@ pub fn simulate_cmd(a: &SimArgs, stop: &Interrupt) -> miette::Result<End> {
     check_mode(&spec, a.mode.as_deref()).unwrap_or_else(|e| checks::usage("simulate", e));
     let (mode, vs) =
         variants(&spec, &study, &a.sets).unwrap_or_else(|e| checks::usage("simulate", e));
-    let out = Staged::new(&a.out).map_err(err)?;
+    let out = Staged::new(&a.out_dir()).map_err(err)?;
     let outcomes = run_study(&spec, mode.as_deref(), &vs, &st, out.path())?;
     write_study(&spec, &study, &outcomes, out.path(), out.path())?;
     let dest = out.commit().map_err(err)?;
