@@ -4,6 +4,12 @@
 //! concurrent run never leaves a directory that mixes the files of two runs, and a
 //! destination that cannot be written is reported before any work starts.
 //!
+//! While a command writes, it holds a lock on its destination (`.out.aftc-lock` beside
+//! it, released when the process ends however it ends): a second command into the same
+//! `--out` is refused at once, naming the first, instead of one result silently replacing
+//! the other. Staging directories that a killed run left beside the destination are
+//! removed by the next run into it.
+//!
 //! The previous contents of the destination are replaced as a whole. To keep a mistyped
 //! `--out` from deleting unrelated files, only a directory that aftc wrote (it holds
 //! [`MARKER`]), an older aftc output (`summary.json`, `campaign.json` or `replay.json` at
@@ -12,6 +18,7 @@
 //! `out/campaign` inside `out`): a command never deletes what another command wrote.
 
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// The file that marks a directory as written by aftc.
@@ -41,6 +48,14 @@ pub enum OutDirError {
         .1.iter().map(|p| format!("`{}`", p.display())).collect::<Vec<_>>().join(", ")
     )]
     HoldsOthers(PathBuf, Vec<PathBuf>),
+    /// Another aftc process is writing the destination.
+    #[error(
+        "--out `{}` is being written by another aftc ({}): wait for it to finish, or \
+         choose another directory",
+        .0.display(),
+        .1
+    )]
+    Busy(PathBuf, String),
     /// The destination names no directory that can be replaced (`/`, `..`).
     #[error("--out `{}` cannot be replaced: name a directory", .0.display())]
     NoName(PathBuf),
@@ -62,6 +77,111 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> OutDirError + '_ {
     }
 }
 
+/// The staging directories and locks of this process, removed by [`abandon_all`].
+static LIVE: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn live() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    LIVE.lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Removes every staging directory and lock of this process, for a process that quits at
+/// once (a second signal): the destinations keep their previous contents.
+pub fn abandon_all() {
+    for p in live().drain(..) {
+        let _ = std::fs::remove_dir_all(&p).or_else(|_| std::fs::remove_file(&p));
+    }
+}
+
+/// The exclusive right to write a destination, from [`Staged::new`] to its commit or drop.
+#[derive(Debug)]
+struct Lock {
+    path: PathBuf,
+    _file: std::fs::File,
+}
+
+impl Lock {
+    /// Takes the lock of `dest` (`.NAME.aftc-lock` in `parent`).
+    fn take(dest: &Path, parent: &Path, name: &str) -> Result<Lock, OutDirError> {
+        let path = parent.join(format!(".{name}.aftc-lock"));
+        let file = lock_file(&path).map_err(io(&path))?.ok_or_else(|| {
+            let holder = std::fs::read_to_string(&path).unwrap_or_default();
+            let holder = match holder.trim() {
+                "" => format!("its lock is `{}`", path.display()),
+                h => format!("{h}; its lock is `{}`", path.display()),
+            };
+            OutDirError::Busy(dest.into(), holder)
+        })?;
+        use std::io::Write;
+        let mut f = &file;
+        let _ = f.set_len(0);
+        let _ = writeln!(f, "process {}", std::process::id());
+        live().push(path.clone());
+        Ok(Lock { path, _file: file })
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        // Removed while still locked: a run waiting on it retries on the file at the path.
+        let _ = std::fs::remove_file(&self.path);
+        live().retain(|p| p != &self.path);
+    }
+}
+
+/// Opens and locks the file at `path` (created): `None` when another process holds it.
+/// The lock goes with the file's descriptor, so a killed holder releases it; the file
+/// locked must still be the one at the path (a holder that finished removes it).
+#[cfg(target_os = "linux")]
+fn lock_file(path: &Path) -> std::io::Result<Option<std::fs::File>> {
+    use rustix::fs::{FlockOperation, flock, fstat, stat};
+    loop {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(path)?;
+        match flock(&file, FlockOperation::NonBlockingLockExclusive) {
+            Ok(()) => {}
+            Err(rustix::io::Errno::WOULDBLOCK) => return Ok(None),
+            Err(e) => return Err(e.into()),
+        }
+        let (held, now) = (fstat(&file)?, stat(path));
+        if now.is_ok_and(|n| (n.st_dev, n.st_ino) == (held.st_dev, held.st_ino)) {
+            return Ok(Some(file));
+        }
+    }
+}
+
+/// Creates the file at `path`: `None` when it exists (a run that was killed leaves it
+/// behind; the message names it).
+#[cfg(not(target_os = "linux"))]
+fn lock_file(path: &Path) -> std::io::Result<Option<std::fs::File>> {
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+    {
+        Ok(f) => Ok(Some(f)),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// Removes the staging directories of earlier runs into `name` in `parent`: with the lock
+/// held, none of them is being written.
+fn remove_stale(parent: &Path, name: &str) {
+    let prefix = format!(".{name}.partial-");
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for e in entries.flatten() {
+        if e.file_name().to_string_lossy().starts_with(&prefix) {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// A fresh directory that becomes the destination on [`Staged::commit`], and is removed
 /// if it is dropped uncommitted.
 #[derive(Debug)]
@@ -69,6 +189,7 @@ pub struct Staged {
     dir: PathBuf,
     dest: PathBuf,
     committed: bool,
+    _lock: Lock,
 }
 
 impl Staged {
@@ -76,7 +197,8 @@ impl Staged {
     /// (with its parents), marked as aftc's.
     ///
     /// # Errors
-    /// [`OutDirError`] when `dest` is a file, a foreign directory, or not writable.
+    /// [`OutDirError`] when `dest` is a file, a foreign directory, not writable, or being
+    /// written by another process.
     pub fn new(dest: &Path) -> Result<Staged, OutDirError> {
         if dest.exists() && !dest.is_dir() {
             return Err(OutDirError::NotADirectory(dest.into()));
@@ -98,19 +220,19 @@ impl Staged {
             _ => PathBuf::from("."),
         };
         std::fs::create_dir_all(&parent).map_err(io(&parent))?;
+        let name = name.to_string_lossy();
+        let lock = Lock::take(dest, &parent, &name)?;
+        remove_stale(&parent, &name);
         static COUNT: AtomicUsize = AtomicUsize::new(0);
         let n = COUNT.fetch_add(1, Ordering::Relaxed);
-        let fresh = format!(
-            ".{}.partial-{}-{n}",
-            name.to_string_lossy(),
-            std::process::id()
-        );
-        let dir = parent.join(fresh);
+        let dir = parent.join(format!(".{name}.partial-{}-{n}", std::process::id()));
         std::fs::create_dir(&dir).map_err(io(dest))?;
+        live().push(dir.clone());
         let staged = Staged {
             dir,
             dest: dest.into(),
             committed: false,
+            _lock: lock,
         };
         let marker = staged.dir.join(MARKER);
         std::fs::write(&marker, "written by aftc\n").map_err(io(&marker))?;
@@ -149,6 +271,7 @@ impl Drop for Staged {
         if !self.committed {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
+        live().retain(|p| p != &self.dir);
     }
 }
 
@@ -284,6 +407,38 @@ mod tests {
         assert!(foreign.join("holiday.jpg").is_file());
         assert!(Staged::new(&file.join("below-a-file")).is_err());
         std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn a_second_writer_of_one_destination_is_refused_until_the_first_is_done() {
+        let root = scratch("lock");
+        let dest = root.join("out");
+        let first = Staged::new(&dest).unwrap();
+        let e = Staged::new(&dest).unwrap_err();
+        let me = format!("process {}", std::process::id());
+        assert!(
+            matches!(&e, OutDirError::Busy(_, h) if h.contains(&me)),
+            "{e}"
+        );
+        first.commit().unwrap();
+        Staged::new(&dest).unwrap().commit().unwrap();
+        assert_eq!(names(&root), ["out"], "the lock is gone with its holder");
+        // A staging directory of a killed run is removed by the next run.
+        std::fs::create_dir(root.join(".out.partial-1-0")).unwrap();
+        let next = Staged::new(&dest).unwrap();
+        assert!(!root.join(".out.partial-1-0").exists());
+        drop(next);
+        assert_eq!(names(&root), ["out"]);
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! job's log, a pipe) one line each time a task passes another tenth of its total.
 
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
@@ -74,7 +74,8 @@ impl Task {
         let reached = ((pos / self.total).clamp(0.0, 1.0) * 10.0 + 1e-9).floor() as u64;
         let before = self.tenths.fetch_max(reached, Ordering::Relaxed);
         if reached > before {
-            eprintln!("{}", self.line(pos, reached));
+            // A closed stderr (a log's reader gone) drops the line, not the run.
+            let _ = writeln!(std::io::stderr().lock(), "{}", self.line(pos, reached));
         }
     }
 

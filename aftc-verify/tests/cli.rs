@@ -340,28 +340,98 @@ fn no_command_deletes_what_another_command_wrote() {
     );
 }
 
+/// A second run into an `--out` that a run is writing is refused at once, naming the
+/// first, and the first's output is whole; no lock or staging directory is left.
 #[test]
-fn concurrent_runs_into_one_out_leave_one_whole_run() {
+fn a_second_run_into_the_same_out_is_refused_while_the_first_writes() {
     let d = scratch("concurrent");
-    let a = spawn(&["simulate", "--t-end", "2"], &d);
-    let b = spawn(&["simulate", "--mode", "traditional", "--t-end", "1"], &d);
-    for c in [a, b] {
-        assert!(c.wait_with_output().unwrap().status.success());
+    let mut first = spawn(&["simulate", "--t-end", "40", "--out", "x"], &d);
+    wait_for(&mut first, "10 %");
+    let o = aftc(&["simulate", "--t-end", "1", "--out", "x"], &d);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let holder = format!("process {}", first.id());
+    assert!(
+        stderr(&o).contains("`x` is being written by another aftc") && stderr(&o).contains(&holder),
+        "{}",
+        stderr(&o)
+    );
+    signal(&first, "INT");
+    assert_eq!(first.wait().unwrap().code(), Some(130));
+    let s = json(&d.join("x/summary.json"));
+    assert_eq!(s["t_end"], 40.0);
+    assert_eq!(s["stop"]["reason"], "interrupted");
+    assert_eq!(names(&d), ["x"]);
+    // Once the first is done, the next run takes the lock.
+    let o = aftc(&["simulate", "--t-end", "1", "--out", "x"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(json(&d.join("x/summary.json"))["t_end"], 1.0);
+    assert_eq!(names(&d), ["x"]);
+}
+
+/// Sends `SIGname` to the child.
+fn signal(child: &Child, name: &str) {
+    let kill = Command::new("kill")
+        .args([format!("-{name}"), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+}
+
+/// A reader that goes away (`aftc simulate 2>&1 | head -1`) panics nothing: a command
+/// whose output is files writes them whole and exits as it would have; `derive` and
+/// `verify`, whose output is stdout, exit 141.
+#[test]
+fn a_closed_pipe_leaves_whole_files_or_a_nonzero_exit_never_a_panic() {
+    let d = scratch("pipe");
+    let closed = |args: &[&str]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_aftc"))
+            .args(args)
+            .current_dir(&d)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Both readers gone before the command prints anything.
+        drop(child.stdout.take());
+        drop(child.stderr.take());
+        child.wait().unwrap().code()
+    };
+    assert_eq!(closed(&["simulate", "--t-end", "2"]), Some(0));
+    for f in [
+        "summary.json",
+        "trace.csv",
+        "envelope.csv",
+        "fig04.png",
+        "fig04.svg",
+    ] {
+        assert!(d.join("out/simulate").join(f).is_file(), "{f}");
     }
-    let s = json(&d.join("out/simulate/summary.json"));
-    let rows = std::fs::read_to_string(d.join("out/simulate/trace.csv"))
-        .unwrap()
-        .lines()
-        .count();
-    let files = names(&d.join("out/simulate"));
-    if s["mode"] == "traditional" {
-        assert_eq!(rows, 102);
-        assert!(!files.iter().any(|f| f.starts_with("fig04")), "{files:?}");
-    } else {
-        assert_eq!(rows, 202);
-        assert!(!files.iter().any(|f| f.starts_with("fig10")), "{files:?}");
-    }
-    assert_eq!(names(&d.join("out")), ["simulate"]);
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
+    assert_eq!(trace.lines().count(), 202);
+    assert_eq!(
+        closed(&["campaign", "--runs", "2", "--t-end", "1"]),
+        Some(0)
+    );
+    assert!(d.join("out/campaign/campaign.json").is_file());
+    assert!(d.join("out/campaign/margins.png").is_file());
+    assert_eq!(names(&d.join("out")), ["campaign", "simulate"]);
+    assert_eq!(closed(&["derive"]), Some(141));
+    assert_eq!(closed(&["verify", "--claim", "44"]), Some(141));
+    // Through a shell, as a user types it: head's one line, then the run goes on.
+    let o = Command::new("bash")
+        .args([
+            "-c",
+            &format!(
+                "{} simulate --t-end 1 --out piped 2>&1 | head -1; echo \"status ${{PIPESTATUS[0]}}\"",
+                env!("CARGO_BIN_EXE_aftc")
+            ),
+        ])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.ends_with("status 0\n"), "{text}");
+    assert!(d.join("piped/fig04.png").is_file(), "{text}");
 }
 
 /// Reads the child's stderr until a line contains `text`.
@@ -391,11 +461,7 @@ fn sigint_writes_a_complete_partial_run_and_exits_130() {
         progress.contains("simulate [default]:  10 % (4 of 40 s"),
         "{progress}"
     );
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    signal(&child, "INT");
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
     let s = json(&d.join("out/simulate/summary.json"));
@@ -431,11 +497,7 @@ fn a_far_horizon_allocates_nothing_up_front() {
     let mut child = spawn(&["simulate", "--t-end", "1e9", "--dt", "1e-4"], &d);
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let peak = peak_kb(child.id());
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    signal(&child, "INT");
     assert_eq!(child.wait().unwrap().code(), Some(130));
     assert!(peak < 200_000, "peak memory {peak} kB after 1.5 s");
 }
@@ -518,11 +580,11 @@ fn an_interrupted_campaign_keeps_the_runs_it_finished() {
         &d,
     );
     wait_for(&mut child, "10 %");
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    // Two signals 50 ms apart (GNU `timeout -s INT` can deliver two within
+    // milliseconds) are one interrupt: the finished runs are written all the same.
+    signal(&child, "INT");
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    signal(&child, "INT");
     assert_eq!(child.wait().unwrap().code(), Some(130));
     let c = json(&d.join("out/campaign/campaign.json"));
     assert_eq!(c["interrupted"], true);
@@ -534,6 +596,28 @@ fn an_interrupted_campaign_keeps_the_runs_it_finished() {
             .is_none_or(|s| !s.contains("interrupted"))
     }));
     assert!(d.join("out/campaign/margins.png").is_file());
+    assert_eq!(
+        names(&d.join("out")),
+        ["campaign"],
+        "no staging directory is left"
+    );
+}
+
+/// SIGTERM (a batch scheduler's) is an interrupt like SIGINT: a complete partial output,
+/// exit status 143.
+#[test]
+fn sigterm_writes_a_complete_partial_run_and_exits_143() {
+    let d = scratch("sigterm");
+    let mut child = spawn(&["simulate", "--t-end", "40"], &d);
+    wait_for(&mut child, "10 %");
+    signal(&child, "TERM");
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    let s = json(&d.join("out/simulate/summary.json"));
+    assert_eq!(s["stop"]["reason"], "interrupted");
+    assert!(d.join("out/simulate/fig04.png").is_file());
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
+    assert!(trace.lines().count() > 400 && trace.ends_with('\n'));
+    assert_eq!(names(&d.join("out")), ["simulate"]);
 }
 
 /// `--lanes` reaches the runs and is written down: a lane campaign says so in

@@ -3,6 +3,7 @@
 mod campaign;
 mod checks;
 mod study;
+mod term;
 mod verify;
 
 use aftc_core::sim::Interrupt;
@@ -10,22 +11,15 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// `println!` that ends quietly when stdout is closed (e.g. piped into `head`).
-macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write;
-        if writeln!(std::io::stdout().lock(), $($t)*).is_err() {
-            std::process::exit(0);
-        }
-    }};
-}
-pub(crate) use say;
+pub(crate) use term::{note, say};
 
 const EXIT_CODES: &str = "\
 Exit status: 0 when every run completed (or the claims met their expectations), 1 on an \
 error, 2 on a usage error (a flag or value that does not apply), 3 when `simulate` stopped \
-at a broken constraint or a non-finite value, 130 when interrupted (SIGINT: the runs so far \
-are written as a complete partial output).";
+at a broken constraint or a non-finite value, 130 when interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM (the runs so far \
+are written as a complete partial output; a second signal within a second is the same \
+interrupt, a later one quits at once), 141 when stdout closed before `derive` or `verify` \
+printed their whole output (a command whose output is files writes them whole).";
 
 #[derive(Parser)]
 #[command(
@@ -208,8 +202,10 @@ enum End {
     Completed,
     /// A simulation stopped at a broken constraint or a non-finite value.
     Stopped,
-    /// SIGINT: the work done so far was written.
+    /// SIGINT or SIGTERM: the work done so far was written.
     Interrupted,
+    /// Stdout closed before the output (of `derive`, `verify`) was printed whole.
+    Unread,
 }
 
 impl End {
@@ -217,24 +213,9 @@ impl End {
         ExitCode::from(match self {
             End::Completed => 0,
             End::Stopped => 3,
-            End::Interrupted => 130,
+            End::Interrupted => term::interrupted_status(),
+            End::Unread => 141,
         })
-    }
-}
-
-/// On the first SIGINT raises `stop` (the runs end at their next step and write what they
-/// have); on the second exits at once.
-fn handle_sigint(stop: &Interrupt) {
-    let stop = stop.clone();
-    let handler = move || {
-        if stop.is_raised() {
-            std::process::exit(130);
-        }
-        stop.raise();
-        eprintln!("interrupted: writing what was computed (press Ctrl-C again to quit at once)");
-    };
-    if let Err(e) = ctrlc::set_handler(handler) {
-        eprintln!("warning: SIGINT will not write a partial output: {e}");
     }
 }
 
@@ -248,7 +229,7 @@ fn derive_cmd(spec: Option<&std::path::Path>, function: Option<&str>) -> miette:
         checks::usage("derive", e);
     }
     say!("{}", code.map_err(|e| miette::miette!("{e}"))?.trim_end());
-    Ok(End::Completed)
+    Ok(term::end_of_printed(End::Completed))
 }
 
 /// An error when this CPU lacks an instruction set the build was compiled for (x86-64
@@ -271,12 +252,12 @@ fn unsupported_cpu() -> Option<String> {
 
 fn main() -> ExitCode {
     if let Some(e) = unsupported_cpu() {
-        eprintln!("error: {e}");
+        note!("error: {e}");
         return ExitCode::FAILURE;
     }
     let stop = Interrupt::default();
     let cli = Cli::parse();
-    handle_sigint(&stop);
+    term::handle_signals(&stop);
     let end = match cli.cmd {
         Cmd::Derive { spec, function } => derive_cmd(spec.as_deref(), function.as_deref()),
         Cmd::Simulate(a) => study::simulate_cmd(&a, &stop),
@@ -287,7 +268,7 @@ fn main() -> ExitCode {
     match end {
         Ok(end) => end.code(),
         Err(report) => {
-            eprintln!("{report:?}");
+            note!("{report:?}");
             ExitCode::FAILURE
         }
     }

@@ -1,7 +1,7 @@
 //! `aftc simulate` and `aftc paper`: run studies, write their outputs and figures into a
 //! fresh directory, and put it in place of `--out` when done.
 
-use super::{End, Method, SimArgs, checks, say};
+use super::{End, Method, SimArgs, checks, note, say};
 use aftc_core::sim::{Integrator, Interrupt, Settings};
 use aftc_core::spec::{Spec, Study};
 use aftc_verify::diag::load_spec;
@@ -125,7 +125,7 @@ fn write_study(
         }
     }
     for (id, n) in &figures.non_finite {
-        eprintln!("warning: figure {id}: {n} non-finite samples not drawn");
+        note!("warning: figure {id}: {n} non-finite samples not drawn");
     }
     let pngs: Vec<String> = figures
         .files

@@ -95,7 +95,7 @@ pub fn verify_cmd(a: &VerifyArgs, stop: &Interrupt) -> miette::Result<End> {
         );
     }
     if report.all_met() {
-        Ok(End::Completed)
+        Ok(super::term::end_of_printed(End::Completed))
     } else {
         Err(miette::miette!("some claims do not meet their `expect`"))
     }
