@@ -36,10 +36,12 @@ pub struct ClaimReport {
     pub assume: Vec<String>,
     /// The claim's note.
     pub note: String,
-    /// `holds`, `fails` or `unknown`.
-    pub expect: String,
+    /// What the claim's author expects: `holds`, `fails` or `unknown` (report only).
+    #[serde(serialize_with = "expect_name")]
+    pub expect: Expect,
     /// The weakest status that meets `holds`: `certified`, `certified-except` or `sampled`.
-    pub enough: String,
+    #[serde(serialize_with = "enough_name")]
+    pub enough: Enough,
     /// The followers whose parameter values this instance uses (empty: no parameters used,
     /// or a spec of one system).
     pub followers: Vec<u32>,
@@ -73,12 +75,12 @@ pub struct SpecReport {
     pub millis: f64,
 }
 
-fn expect_name(e: Expect) -> &'static str {
-    match e {
-        Expect::Holds => "holds",
-        Expect::Fails => "fails",
-        Expect::Unknown => "unknown",
-    }
+fn expect_name<S: serde::Serializer>(e: &Expect, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(e.name())
+}
+
+fn enough_name<S: serde::Serializer>(e: &Enough, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(e.name())
 }
 
 /// The followers of an instance, the index of the first, and the parameter values it uses
@@ -144,13 +146,8 @@ fn report(
             .map(|&(l, r, h)| format!("{} {} {}", g.print(l), r.symbol(), g.print(h)))
             .collect(),
         note: claim.note.clone(),
-        expect: expect_name(claim.expect).into(),
-        enough: match claim.enough {
-            Enough::Certified => "certified",
-            Enough::CertifiedExcept => "certified-except",
-            Enough::Sampled => "sampled",
-        }
-        .into(),
+        expect: claim.expect,
+        enough: claim.enough,
         // One system: no followers to tell apart.
         followers: match spec.followers.len() {
             1 => Vec::new(),
@@ -207,14 +204,18 @@ pub fn verify_claim(spec: &Spec, index: usize, s: &Settings) -> Vec<ClaimReport>
         .collect()
 }
 
-/// Whether the filter `f` selects the claim: its equation number is `f`, or its name
-/// contains `f` (ignoring case).
+/// Whether the filter `f` selects the claim: its equation number is `f`; or, for `=NAME`,
+/// its name is `NAME`; or else its name contains `f` (ignoring case, in both forms).
 pub fn selects(c: &Claim, f: &str) -> bool {
-    c.eq == f || c.name.to_lowercase().contains(&f.to_lowercase())
+    let name = c.name.to_lowercase();
+    match f.strip_prefix('=') {
+        Some(exact) => name == exact.trim().to_lowercase(),
+        None => c.eq == f || name.contains(&f.to_lowercase()),
+    }
 }
 
-/// Verifies every claim whose equation number is `filter` or whose name contains it, the
-/// claims in parallel (rayon); `progress` is called with each claim's label as it starts.
+/// Verifies every claim that `filter` [selects](selects) (all without one), the claims in
+/// parallel (rayon); `progress` is called with each claim's label as it starts.
 /// Once `s.interrupt` is raised no further claim starts.
 pub fn verify_spec(
     spec: &Spec,
@@ -255,35 +256,47 @@ pub fn verify_spec(
     }
 }
 
-/// Whether the verdict meets the claim's `expect`: `holds` needs `certified` (or `sampled`
-/// where the claim allows it), `fails` needs `falsified`, `unknown` accepts anything. The
-/// error is the report line with its details (the counterexample, the reason).
+/// Whether the verdict meets the claim's `expect`: `holds` needs `certified` (or
+/// `certified-except` or `sampled` where the claim's `enough` allows it), `fails` needs
+/// `falsified`. A claim with `expect = "unknown"` has nothing to meet: it is an error here,
+/// so that no test passes by saying nothing. The error is the report line with its details
+/// (the counterexample, the reason).
+///
+/// # Errors
+/// The expectation is not met, or there is none.
 pub fn expectation_met(r: &ClaimReport) -> Result<(), String> {
-    if meets(r) {
-        return Ok(());
+    let found = r.verdict.status.name();
+    match meets(r) {
+        Some(true) => Ok(()),
+        Some(false) => Err(format!(
+            "claim ({}) {}: expected `{}`, found `{found}`\n{}\n{}",
+            r.eq,
+            r.name,
+            r.expect.name(),
+            r.line(),
+            r.details()
+        )),
+        None => Err(format!(
+            "claim ({}) {}: `expect = \"unknown\"` gives nothing to check (found `{found}`): \
+             say `holds` or `fails`",
+            r.eq, r.name
+        )),
     }
-    Err(format!(
-        "claim ({}) {}: expected `{}`, found `{}`\n{}\n{}",
-        r.eq,
-        r.name,
-        r.expect,
-        r.verdict.status.name(),
-        r.line(),
-        r.details()
-    ))
 }
 
-fn meets(r: &ClaimReport) -> bool {
+/// Whether the verdict meets the claim's `expect` (see [`expectation_met`]); `None` for a
+/// claim without one (`unknown`: reported, never counted as met).
+fn meets(r: &ClaimReport) -> Option<bool> {
     let st = r.verdict.status;
-    match r.expect.as_str() {
-        "holds" => match st {
+    match r.expect {
+        Expect::Holds => Some(match st {
             Status::Certified => true,
-            Status::CertifiedExcept => r.enough != "certified",
-            Status::Sampled => r.enough == "sampled",
+            Status::CertifiedExcept => r.enough != Enough::Certified,
+            Status::Sampled => r.enough == Enough::Sampled,
             _ => false,
-        },
-        "fails" => st == Status::Falsified,
-        _ => true,
+        }),
+        Expect::Fails => Some(st == Status::Falsified),
+        Expect::Unknown => None,
     }
 }
 
@@ -292,7 +305,9 @@ fn meets(r: &ClaimReport) -> bool {
 /// meets the claim's expectation, else the failure message of [`expectation_met`].
 ///
 /// # Errors
-/// The spec does not load, there is no claim `index`, or an expectation is not met.
+/// The spec does not load, there is no claim `index`, no instance of it was verified (a
+/// spec without followers), or an instance does not meet the claim's expectation (or it
+/// has none).
 pub fn check_claim(spec_text: &str, file: &str, index: usize) -> Result<String, String> {
     let spec = Spec::parse(spec_text, file).map_err(|e| e.to_string())?;
     if index >= spec.claims.len() {
@@ -302,6 +317,13 @@ pub fn check_claim(spec_text: &str, file: &str, index: usize) -> Result<String, 
         ));
     }
     let reports = verify_claim(&spec, index, &Settings::default());
+    if reports.is_empty() {
+        let c = &spec.claims[index];
+        return Err(format!(
+            "claim ({}) {}: no instance was verified ({file} gives it no parameter values)",
+            c.eq, c.name
+        ));
+    }
     let mut out = String::new();
     for r in &reports {
         expectation_met(r)?;
@@ -331,24 +353,30 @@ pub fn run_cli(
 }
 
 impl SpecReport {
-    /// Whether every claim meets its expectation (never after an interruption).
+    /// Whether no claim misses its expectation (never after an interruption); claims
+    /// without one (`expect = "unknown"`) are reported only.
     pub fn all_met(&self) -> bool {
-        !self.interrupted && self.claims.iter().all(meets)
+        !self.interrupted && self.claims.iter().all(|c| meets(c) != Some(false))
     }
 
     /// The terminal table, then each claim's details.
     pub fn table(&self) -> String {
         let mut out = format!(
-            "{:<12} {:<50} {:<20} {:<22} {:>8}  {}\n",
+            "{:<12} {:<NAME_WIDTH$} {:<20} {:<22} {:>8}  {}\n",
             "eq", "claim", "status", "method", "ms", "evidence"
         );
         for c in &self.claims {
             let _ = writeln!(out, "{}", c.line());
         }
-        let met = self.claims.iter().filter(|c| meets(c)).count();
+        let count = |m: Option<bool>| self.claims.iter().filter(|c| meets(c) == m).count();
+        let without = match count(None) {
+            0 => String::new(),
+            n => format!(" ({n} without one: `expect = \"unknown\"`)"),
+        };
         let _ = writeln!(
             out,
-            "{met}/{} claims meet their expectation; {:.0} ms",
+            "{}/{} claims meet their expectation{without}; {:.0} ms",
+            count(Some(true)),
             self.claims.len(),
             self.millis
         );
@@ -369,6 +397,32 @@ impl SpecReport {
     }
 }
 
+/// `text` broken at spaces into lines of at most `width` characters (a longer word is
+/// cut).
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in text.split(' ') {
+        let (n, w) = (line.chars().count(), word.chars().count());
+        if n > 0 && n + 1 + w > width {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+        while line.chars().count() > width {
+            let head: String = line.chars().take(width).collect();
+            line = line.chars().skip(width).collect();
+            lines.push(head);
+        }
+    }
+    if !line.is_empty() || lines.is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
 fn trunc(s: &str, n: usize) -> String {
     if s.chars().count() <= n {
         s.to_string()
@@ -377,21 +431,33 @@ fn trunc(s: &str, n: usize) -> String {
     }
 }
 
+/// The width of the table's claim column.
+const NAME_WIDTH: usize = 50;
+
 impl ClaimReport {
-    /// One line of the table.
+    /// The claim's rows of the table: its name (and followers) wrapped in the claim column,
+    /// the verdict on the first row.
     pub fn line(&self) -> String {
-        let who = self.followers_text();
-        let name = format!("{}{who}", trunc(&self.name, 50 - who.chars().count()));
-        let mark = if meets(self) { "" } else { " (!)" };
-        format!(
-            "{:<12} {:<50} {:<20} {:<22} {:>8.1}  {}",
+        let name = format!("{}{}", self.name, self.followers_text());
+        let names = wrap(&name, NAME_WIDTH);
+        let mark = if meets(self) == Some(false) {
+            " (!)"
+        } else {
+            ""
+        };
+        let mut out = format!(
+            "{:<12} {:<NAME_WIDTH$} {:<20} {:<22} {:>8.1}  {}",
             format!("({})", self.eq),
-            trunc(&name, 50),
+            names[0],
             format!("{}{mark}", self.verdict.status.name()),
             trunc(&self.method, 22),
             self.millis,
             self.evidence()
-        )
+        );
+        for more in &names[1..] {
+            let _ = write!(out, "\n{:<12} {more}", "");
+        }
+        out
     }
 
     /// ` [followers 1, 3]` when the instance uses the parameters of some followers only.
@@ -609,5 +675,21 @@ fn proof_detail(p: &claim::Proof) -> String {
         P::Defined { conditions } => {
             format!("defined on the whole domain: {}", conditions.join("; "))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::wrap;
+
+    #[test]
+    fn long_names_wrap_at_spaces_and_nothing_is_lost() {
+        let name = "Δ of the Lyapunov function along the loop, |Δ| bounded [followers 1, 3]";
+        let lines = wrap(name, 20);
+        assert!(lines.iter().all(|l| l.chars().count() <= 20), "{lines:?}");
+        assert_eq!(lines.join(" "), name);
+        assert_eq!(wrap("short", 20), ["short"]);
+        assert_eq!(wrap("", 20), [""]);
+        assert_eq!(wrap("abcdefghij", 4), ["abcd", "efgh", "ij"]);
     }
 }

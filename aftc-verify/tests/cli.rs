@@ -182,7 +182,11 @@ fn flags_that_do_not_apply_and_values_out_of_range_are_usage_errors() {
     usage_error(&["simulate", "--replay", "0x1", "--mode", "fast"], modes);
     usage_error(&["campaign", "--runs", "2", "--mode", "fast"], modes);
     usage_error(&["verify", "--t-end", "5"], "--theorem1");
-    usage_error(&["verify", "--claim", "no such claim"], "matches no claim");
+    usage_error(&["verify", "--claim", "no such claim"], "selects no claim");
+    usage_error(&["verify", "--claim", "=tanh fact"], "selects no claim");
+    for budget in ["-3s", "0s", "5 parsecs", "fast"] {
+        usage_error(&["verify", "--budget", budget], &format!("--budget {budget}: `"));
+    }
     for (set, says) in [
         ("eps@9=1", "`9` is not a follower"),
         ("eps@0=1", "`0` is not a follower"),
@@ -675,4 +679,28 @@ fn a_run_in_lanes_says_where_the_scalar_kernel_stood_in() {
         assert_eq!(f.as_u64().unwrap() > 0, fell_back, "{f}");
         assert_eq!(r.as_u64().unwrap() > 0, fell_back, "{r}");
     }
+}
+
+/// A claim that misses its `expect` exits 4, apart from errors (1) and usage errors (2),
+/// and is marked in the table; the same claim meeting its expectation exits 0.
+#[test]
+fn a_claim_that_misses_its_expectation_exits_4() {
+    let d = scratch("unmet");
+    let spec = include_str!("../../aftc-core/specs/li2023.toml");
+    let at = spec.find("eq = \"44\"").unwrap();
+    let flipped = format!(
+        "{}{}",
+        &spec[..at],
+        spec[at..].replacen("expect = \"holds\"", "expect = \"fails\"", 1)
+    );
+    std::fs::write(d.join("flipped.toml"), flipped).unwrap();
+    let o = aftc(&["verify", "flipped.toml", "--claim", "44"], &d);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(4), "{out}{}", stderr(&o));
+    assert!(out.contains("certified (!)"), "{out}");
+    assert!(out.contains("0/1 claims meet their expectation"), "{out}");
+    assert!(stderr(&o).contains("do not meet their `expect`"), "{}", stderr(&o));
+    let o = aftc(&["verify", "--claim", "44"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("1/1 claims meet their expectation"));
 }

@@ -6,7 +6,9 @@ use aftc_core::spec::Spec;
 use aftc_verify::check;
 use aftc_verify::claim::{Problem, Proof, Settings, Status};
 use aftc_verify::sos::{CertBody, Method};
-use aftc_verify::verify::{ClaimReport, check_claim, expectation_met, verify_claim, verify_spec};
+use aftc_verify::verify::{
+    ClaimReport, check_claim, expectation_met, selects, verify_claim, verify_spec,
+};
 
 /// A minimal spec (parameters and a function, no system) to which claims are appended.
 const HEAD: &str = r#"
@@ -275,6 +277,52 @@ fn check_claim_fails_with_the_breaking_point() {
     );
     assert!(check_claim(&t, "selftest.toml", 2).is_ok());
     assert!(check_claim(&t, "selftest.toml", 3).is_err());
+}
+
+/// A claim without an expectation (`expect` left out, or `"unknown"`) is reported, never
+/// counted as met: the CLI's run still meets its expectations, but a test of it fails
+/// instead of passing whatever the verdict.
+#[test]
+fn a_claim_without_an_expectation_passes_no_test() {
+    let claims = format!("[[claims]]\neq = \"44\"\n{FORTY_FOUR}");
+    let e = check_claim(&text(&claims), "selftest.toml", 0).unwrap_err();
+    assert!(
+        e.contains("gives nothing to check (found `certified`)"),
+        "{e}"
+    );
+    let r = verify_spec(&spec(&claims), None, &Settings::default(), &|_| {});
+    assert!(r.all_met());
+    assert!(expectation_met(&r.claims[0]).is_err());
+    let table = r.table();
+    assert!(
+        table.contains("0/1 claims meet their expectation (1 without one"),
+        "{table}"
+    );
+    let json = serde_json::to_string(&r).unwrap();
+    assert!(
+        json.contains(r#""expect":"unknown","enough":"certified""#),
+        "{json}"
+    );
+}
+
+/// `--claim`'s forms: an equation number, a part of a name, or `=NAME`, a whole name.
+#[test]
+fn a_claim_filter_selects_by_number_part_or_whole_name() {
+    let sp = spec(&format!(
+        "[[claims]]\neq = \"44\"\nname = \"kbar1 + kbar2\"\n{FORTY_FOUR}\n[[claims]]\neq = \"44b\"\nname = \"Kbar1 + kbar2, squared\"\n{FORTY_FOUR}"
+    ));
+    let chosen = |f: &str| -> Vec<&str> {
+        sp.claims
+            .iter()
+            .filter(|c| selects(c, f))
+            .map(|c| c.eq.as_str())
+            .collect()
+    };
+    assert_eq!(chosen("kbar1 +"), ["44", "44b"]);
+    assert_eq!(chosen("=kbar1 + kbar2"), ["44"]);
+    assert_eq!(chosen("= KBAR1 + kbar2, squared"), ["44b"]);
+    assert_eq!(chosen("44"), ["44"]);
+    assert!(chosen("=kbar1 +").is_empty());
 }
 
 #[test]

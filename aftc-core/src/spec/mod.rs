@@ -355,6 +355,18 @@ pub enum Expect {
     Unknown,
 }
 
+impl Expect {
+    /// The name a spec writes it with: `holds`, `fails` or `unknown`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Expect::Holds => "holds",
+            Expect::Fails => "fails",
+            Expect::Unknown => "unknown",
+        }
+    }
+}
+
 /// A verification budget as written: seconds and megabytes, each if given.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BudgetSpec {
@@ -413,6 +425,18 @@ pub enum Enough {
     CertifiedExcept,
     /// No counterexample among the samples.
     Sampled,
+}
+
+impl Enough {
+    /// The name a spec writes it with: `certified`, `certified-except` or `sampled`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Enough::Certified => "certified",
+            Enough::CertifiedExcept => "certified-except",
+            Enough::Sampled => "sampled",
+        }
+    }
 }
 
 /// An inequality `lhs rel rhs` over a domain, from the spec's `[[claims]]`.

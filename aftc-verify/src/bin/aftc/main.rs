@@ -14,12 +14,17 @@ use std::process::ExitCode;
 pub(crate) use term::{note, say};
 
 const EXIT_CODES: &str = "\
-Exit status: 0 when every run completed (or the claims met their expectations), 1 on an \
-error, 2 on a usage error (a flag or value that does not apply), 3 when `simulate` stopped \
-at a broken constraint or a non-finite value, 130 when interrupted by SIGINT (Ctrl-C) and 143 by SIGTERM (the runs so far \
-are written as a complete partial output; a second signal within a second is the same \
-interrupt, a later one quits at once), 141 when stdout closed before `derive` or `verify` \
-printed their whole output (a command whose output is files writes them whole).";
+Exit status:
+  0    every run completed; `verify`: every claim met its `expect`
+  1    an error (a spec that does not load, an output that cannot be written)
+  2    a usage error (a flag or value that does not apply)
+  3    `simulate` stopped at a broken constraint or a non-finite value
+  4    `verify`: a claim misses its `expect` (marked (!) in the table)
+  130  interrupted by SIGINT (Ctrl-C); 143 by SIGTERM. What ran so far is written as a
+       complete partial output. A second signal within a second is the same interrupt;
+       a later one quits at once, writing nothing.
+  141  stdout closed before `derive` or `verify` printed all their output (a command
+       whose output is files writes them whole all the same).";
 
 #[derive(Parser)]
 #[command(
@@ -202,6 +207,8 @@ enum End {
     Completed,
     /// A simulation stopped at a broken constraint or a non-finite value.
     Stopped,
+    /// `verify`: a claim misses its expectation.
+    Unmet,
     /// SIGINT or SIGTERM: the work done so far was written.
     Interrupted,
     /// Stdout closed before the output (of `derive`, `verify`) was printed whole.
@@ -213,6 +220,7 @@ impl End {
         ExitCode::from(match self {
             End::Completed => 0,
             End::Stopped => 3,
+            End::Unmet => 4,
             End::Interrupted => term::interrupted_status(),
             End::Unread => 141,
         })

@@ -14,9 +14,10 @@ pub struct VerifyArgs {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
-    /// Only the claims whose equation number is this text or whose name contains it
-    /// (it must match at least one claim).
-    #[arg(long)]
+    /// Only these claims: those whose equation number is this text (`57`) or whose name
+    /// contains it, ignoring case (`tanh`); `=NAME` selects the claims named exactly NAME.
+    /// It must select at least one claim.
+    #[arg(long, allow_hyphen_values = true)]
     claim: Option<String>,
     /// Also check Theorem 1's (60) on the instance, along the simulated reference run.
     #[arg(long)]
@@ -25,9 +26,10 @@ pub struct VerifyArgs {
     #[arg(long, requires = "theorem1", allow_negative_numbers = true)]
     t_end: Option<f64>,
     /// Each claim's budget of time and memory, e.g. `5s`, `500MB`, `10s, 2GB` [default:
-    /// 20 s and 2000 MB]; a claim's own `budget` takes precedence. A claim that runs out
+    /// 20 s and 2000 MB]. A claim's own `budget` wins over this one for what it sets (a
+    /// claim with `budget = "60s"` gets 60 s whatever --budget says). A claim that runs out
     /// ends inconclusive, naming the step.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     budget: Option<String>,
 }
 
@@ -45,7 +47,8 @@ fn check_claim(spec: &Spec, filter: &str) {
     checks::usage(
         "verify",
         format!(
-            "--claim `{filter}` matches no claim of `{}` (equation numbers: {}; or a part of a claim's name)",
+            "--claim `{filter}` selects no claim of `{}` (equation numbers: {}; or a part of a \
+             claim's name; or `=NAME`, a whole name)",
             spec.name,
             eqs.join(", ")
         ),
@@ -97,6 +100,7 @@ pub fn verify_cmd(a: &VerifyArgs, stop: &Interrupt) -> miette::Result<End> {
     if report.all_met() {
         Ok(super::term::end_of_printed(End::Completed))
     } else {
-        Err(miette::miette!("some claims do not meet their `expect`"))
+        super::note!("error: some claims do not meet their `expect` (marked (!))");
+        Ok(super::term::end_of_printed(End::Unmet))
     }
 }
