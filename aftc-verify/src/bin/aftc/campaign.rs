@@ -145,8 +145,8 @@ pub fn campaign_cmd(a: &CampaignArgs, stop: &Interrupt) -> miette::Result<End> {
     task.finish();
     write_campaign(&report, staged.path())?;
     say!(
-        "  {} runs in {:.1} s wall",
-        report.runs.len(),
+        "  {} in {:.1} s wall",
+        runs_text(report.runs.len()),
         start.elapsed().as_secs_f64()
     );
     say!("  wrote {}", staged.commit().map_err(err)?.display());
@@ -187,8 +187,8 @@ fn margins_figure(r: &Report) -> aftc_verify::report::plot::Figure {
             notes.push(format!("{unmeasured} without a margin"));
         }
         match notes.is_empty() {
-            true => format!("{what} ({n} runs)"),
-            false => format!("{what} ({n} runs; {})", notes.join(", ")),
+            true => format!("{what} ({})", runs_text(n)),
+            false => format!("{what} ({}; {})", runs_text(n), notes.join(", ")),
         }
     };
     let (kept, failed) = (label(true, "kept every constraint"), label(false, "failed"));
@@ -203,14 +203,25 @@ fn margins_figure(r: &Report) -> aftc_verify::report::plot::Figure {
     )
 }
 
+/// How many of the runs with the smallest worst margins the terminal lists.
+const WORST_LISTED: usize = 5;
+
+/// `1 run`, `2 runs`.
+fn runs_text(n: usize) -> String {
+    match n {
+        1 => "1 run".into(),
+        n => format!("{n} runs"),
+    }
+}
+
 fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
     let json = serde_json::to_string_pretty(r).map_err(err)?;
     write_file(&out.join("campaign.json"), |w| w.write_all(json.as_bytes())).map_err(err)?;
     render(&margins_figure(r), &out.join("margins")).map_err(err)?;
     say!(
-        "{}: {} runs (shards {:?}){}, {:.1} % kept every constraint",
+        "{}: {} (shards {:?}){}, {:.1} % kept every constraint; the tightest first:",
         r.spec,
-        r.runs.len(),
+        runs_text(r.runs.len()),
         r.shards,
         if r.interrupted { ", INTERRUPTED" } else { "" },
         100.0 * r.kept_fraction()
@@ -220,7 +231,7 @@ fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
         let key = |x: &RunResult| x.worst_relative_margin.unwrap_or(f64::NEG_INFINITY);
         key(a).total_cmp(&key(b))
     });
-    for w in worst.iter().take(5) {
+    for w in worst.iter().take(WORST_LISTED) {
         let at = match w.worst_t {
             Some(t) if w.worst_relative_margin.is_some() => {
                 format!("{} at t = {t:.3} s", w.worst_at)
@@ -228,9 +239,10 @@ fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
             _ => "no domain or bound measured".to_string(),
         };
         say!(
-            "  run {:>4} seed {}: worst margin {} ({at}){}",
+            "  run {:>4} seed {} {}: worst margin {} ({at}){}",
             w.index,
             seed_text::format(w.seed),
+            if w.kept { "kept  " } else { "FAILED" },
             margin_text(w.worst_relative_margin),
             w.stop
                 .as_ref()

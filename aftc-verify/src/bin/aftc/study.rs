@@ -5,6 +5,7 @@ use super::{End, Method, SimArgs, checks, note, say};
 use aftc_core::sim::{Integrator, Interrupt, Settings};
 use aftc_core::spec::{Spec, Study};
 use aftc_verify::diag::load_spec;
+use aftc_verify::models::Engine;
 use aftc_verify::outdir::Staged;
 use aftc_verify::progress::Progress;
 use aftc_verify::simulate::{
@@ -112,10 +113,18 @@ fn write_study(
             |s| format!("STOPPED at {}", s.message),
         );
         say!(
-            "{} [{}] on {:?}: {end} ({:.2} s wall, {} steps{})",
+            "{} [{}] on {}, {}: {end} ({:.2} s wall, {} steps{})",
             r.spec.name,
             r.variant.label,
-            r.engine,
+            match r.engine {
+                Engine::Generated => "generated code",
+                Engine::Interpreted => "the interpreter",
+            },
+            if r.lanes {
+                "robots in SIMD lanes (--lanes)"
+            } else {
+                "robots one by one in f64"
+            },
             r.wall_seconds,
             r.steps.accepted,
             fallback_note(&r.steps)
