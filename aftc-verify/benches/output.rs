@@ -4,7 +4,8 @@
 
 use aftc_core::sim::Settings;
 use aftc_core::spec::{Spec, Study};
-use aftc_verify::simulate::{render_figures, run_variants, variants};
+use aftc_verify::report::figures::render_figures;
+use aftc_verify::simulate::{run_variants, variants};
 use criterion::{Criterion, SamplingMode, criterion_group, criterion_main};
 use std::time::Duration;
 

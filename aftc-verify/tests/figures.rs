@@ -5,9 +5,9 @@
 
 use aftc_core::sim::Settings;
 use aftc_core::spec::{Spec, Study};
-use aftc_verify::report::figures::{Labelled, build};
+use aftc_verify::report::figures::{Labelled, build, reference_xy};
 use aftc_verify::report::plot::{Figure, PALETTE, Raster, raster};
-use aftc_verify::simulate::{Outcome, reference_xy, run_variants, variants};
+use aftc_verify::simulate::{Outcome, run_variants, variants};
 
 fn studies(spec: &Spec) -> Vec<(Study, Vec<Outcome>)> {
     let settings = Settings {

@@ -8,9 +8,10 @@ use aftc_verify::diag::load_spec;
 use aftc_verify::models::Engine;
 use aftc_verify::outdir::Staged;
 use aftc_verify::progress::Progress;
+use aftc_verify::report::figures::render_figures;
 use aftc_verify::simulate::{
-    Outcome, Variant, check_mode, constraint_lines, outcome_dir, render_figures, run_variants,
-    study_of, variants, write_outcome,
+    Outcome, Variant, check_mode, constraint_lines, outcome_dir, run_variants, study_of, variants,
+    write_outcome,
 };
 use rayon::prelude::*;
 use std::path::Path;

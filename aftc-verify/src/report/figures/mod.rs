@@ -12,6 +12,10 @@
 //! `stem_1`, `stem_2`, … (the components of a vector state, such as the fuzzy weights) that
 //! follow each other in `signals` share one panel.
 
+mod render;
+
+pub use render::{Rendered, reference_xy, render_figures};
+
 use super::plot::{
     Band, Colour, Event, Figure, LegendPlace, LineStyle, Panel, PathSample, RobotPath, Series,
     Zoom, trajectory,
