@@ -8,7 +8,7 @@
 //! (`--shard k/n`: runs `i` with `i mod n = k - 1`) whose reports merge into the report one
 //! machine gives.
 
-use crate::models::model_of;
+use crate::models::{Engine, model_of};
 use aftc_core::program::Program;
 use aftc_core::rt::{Block, Model, SizeError};
 use aftc_core::sim::{
@@ -456,6 +456,8 @@ pub struct Lowered<'s> {
     spec: &'s Spec,
     prog: Program,
     model: Box<dyn Model + Sync>,
+    /// Which implementation runs the spec.
+    pub engine: Engine,
     formation: Formation,
     healthy: Vec<f64>,
 }
@@ -468,12 +470,13 @@ impl<'s> Lowered<'s> {
     /// evaluated.
     pub fn new(spec: &'s Spec) -> Result<Lowered<'s>, String> {
         let prog = Program::new(spec).map_err(|e| e.to_string())?;
-        let (model, _) = model_of(&prog);
+        let (model, engine) = model_of(&prog);
         let healthy = healthy(spec, model.as_ref())?;
         Ok(Lowered {
             spec,
             prog,
             model,
+            engine,
             formation: Formation::from_spec(spec),
             healthy,
         })

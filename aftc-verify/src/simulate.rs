@@ -339,6 +339,54 @@ impl RunReport {
     }
 }
 
+/// What a run was: the spec, the implementation, the mode, the variant and the settings
+/// it ran with.
+pub struct Ran<'a> {
+    /// The spec.
+    pub spec: &'a Spec,
+    /// Generated code or interpreter.
+    pub engine: Engine,
+    /// The mode, if any.
+    pub mode: Option<&'a str>,
+    /// The variant.
+    pub variant: &'a Variant,
+    /// The settings.
+    pub settings: &'a Settings,
+}
+
+impl Ran<'_> {
+    /// The report of `run`, which took `wall_seconds`.
+    #[must_use]
+    pub fn report(&self, run: &Run, wall_seconds: f64) -> RunReport {
+        let settings = self.settings;
+        RunReport {
+            aftc_version: env!("CARGO_PKG_VERSION"),
+            command: std::env::args().collect(),
+            spec: SpecFile::of(self.spec),
+            engine: self.engine,
+            mode: self.mode.map(str::to_string),
+            variant: self.variant.clone(),
+            t_end: settings.t_end,
+            integrator: settings.integrator,
+            lanes: settings.lanes,
+            output_interval: settings.output,
+            completed: run.stop.is_none(),
+            t_reached: run.t,
+            stop: run.stop.as_ref().map(StopReport::from),
+            all_bounds_kept: run.summary.margins.iter().all(|m| m.kept),
+            steps: Steps {
+                accepted: run.steps,
+                rejected: run.rejected,
+                evaluations: run.evals,
+                scalar_fallbacks: run.scalar_fallbacks,
+                steps_retaken: run.steps_retaken,
+            },
+            wall_seconds,
+            summary: run.summary.clone(),
+        }
+    }
+}
+
 /// A finished variant: its report and the run.
 pub struct Outcome {
     /// The report.
@@ -351,6 +399,21 @@ pub struct Outcome {
     /// Its trace by column (laid out by the writer while the run went on, when it was
     /// streamed).
     pub by_column: ByColumn,
+}
+
+impl Outcome {
+    /// The outcome of a run that was not written while it ran ([`write_outcome`] writes
+    /// its trace and envelope).
+    #[must_use]
+    pub fn of(report: RunReport, run: Run) -> Outcome {
+        let by_column = by_column_of(&run.trace);
+        Outcome {
+            report,
+            run,
+            streamed_to: None,
+            by_column,
+        }
+    }
 }
 
 /// The directory of variant `v`'s files under `dir`: `dir` itself when it is the study's
@@ -380,8 +443,6 @@ pub fn run_variants(
     out: Option<&Path>,
 ) -> Result<Vec<Outcome>, String> {
     let (model, engine) = model_for(spec).map_err(|e| e.to_string())?;
-    let command: Vec<String> = std::env::args().collect();
-    let file = SpecFile::of(spec);
     let alone = variants.len() == 1;
     variants
         .par_iter()
@@ -410,31 +471,15 @@ pub fn run_variants(
                 false => format!("variant [{}]: {e}", v.label),
             })?;
             let by_column = by_column.unwrap_or_else(|| by_column_of(&run.trace));
-            let report = RunReport {
-                aftc_version: env!("CARGO_PKG_VERSION"),
-                command: command.clone(),
-                spec: file.clone(),
+            let wall_seconds = start.elapsed().as_secs_f64();
+            let ran = Ran {
+                spec,
                 engine,
-                mode: mode.map(str::to_string),
-                variant: v.clone(),
-                t_end: settings.t_end,
-                integrator: settings.integrator,
-                lanes: settings.lanes,
-                output_interval: settings.output,
-                completed: run.stop.is_none(),
-                t_reached: run.t,
-                stop: run.stop.as_ref().map(StopReport::from),
-                all_bounds_kept: run.summary.margins.iter().all(|m| m.kept),
-                steps: Steps {
-                    accepted: run.steps,
-                    rejected: run.rejected,
-                    evaluations: run.evals,
-                    scalar_fallbacks: run.scalar_fallbacks,
-                    steps_retaken: run.steps_retaken,
-                },
-                wall_seconds: start.elapsed().as_secs_f64(),
-                summary: run.summary.clone(),
+                mode,
+                variant: v,
+                settings,
             };
+            let report = ran.report(&run, wall_seconds);
             Ok(Outcome {
                 report,
                 run,

@@ -185,7 +185,10 @@ fn flags_that_do_not_apply_and_values_out_of_range_are_usage_errors() {
     usage_error(&["verify", "--claim", "no such claim"], "selects no claim");
     usage_error(&["verify", "--claim", "=tanh fact"], "selects no claim");
     for budget in ["-3s", "0s", "5 parsecs", "fast"] {
-        usage_error(&["verify", "--budget", budget], &format!("--budget {budget}: `"));
+        usage_error(
+            &["verify", "--budget", budget],
+            &format!("--budget {budget}: `"),
+        );
     }
     for (set, says) in [
         ("eps@9=1", "`9` is not a follower"),
@@ -530,6 +533,22 @@ fn campaign_seeds_are_hex_strings_and_replay_takes_either_form() {
             stderr(&o)
         );
         replays.push(json(&d.join(out).join("replay.json")));
+        // What every `simulate` writes, of the replayed run.
+        let files = names(&d.join(out));
+        for f in [
+            "summary.json",
+            "trace.csv",
+            "envelope.csv",
+            "fig04.png",
+            "fig07.svg",
+        ] {
+            assert!(files.iter().any(|n| n == f), "{f} in {files:?}");
+        }
+        let s = json(&d.join(out).join("summary.json"));
+        assert_eq!(s["variant"]["label"], format!("replay {seed}"));
+        assert_eq!(s["t_end"], 3.0);
+        let kept = s["completed"].as_bool().unwrap() && s["all_bounds_kept"].as_bool().unwrap();
+        assert_eq!(Some(kept), c["runs"][1]["kept"].as_bool());
     }
     assert_eq!(replays[0], replays[1]);
     assert_eq!(replays[0]["result"]["seed"], seed.as_str());
@@ -699,7 +718,11 @@ fn a_claim_that_misses_its_expectation_exits_4() {
     assert_eq!(o.status.code(), Some(4), "{out}{}", stderr(&o));
     assert!(out.contains("certified (!)"), "{out}");
     assert!(out.contains("0/1 claims meet their expectation"), "{out}");
-    assert!(stderr(&o).contains("do not meet their `expect`"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("do not meet their `expect`"),
+        "{}",
+        stderr(&o)
+    );
     let o = aftc(&["verify", "--claim", "44"], &d);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("1/1 claims meet their expectation"));

@@ -1,14 +1,15 @@
 //! `aftc campaign` (and `campaign merge`) and `aftc simulate --replay`.
 
+use super::study::write_study;
 use super::{CampaignArgs, DrawArgs, End, MergeCmd, SimArgs, checks, say};
 use aftc_core::sim::{Interrupt, Settings, StopKind};
-use aftc_core::spec::Spec;
+use aftc_core::spec::{Spec, Study};
 use aftc_verify::campaign::{self, CampaignSettings, Report, RunResult, seed_text};
 use aftc_verify::diag::load_spec;
 use aftc_verify::outdir::Staged;
 use aftc_verify::progress::Progress;
 use aftc_verify::report::plot::{Colour, render, stacked_histogram};
-use aftc_verify::simulate::{check_mode, write_file};
+use aftc_verify::simulate::{Outcome, Ran, Set, Variant, check_mode, write_file};
 use std::path::Path;
 
 fn err(e: impl std::fmt::Display) -> miette::Report {
@@ -72,15 +73,44 @@ pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miet
         interrupt: stop.clone(),
         ..campaign::run_settings(spec, &s, true)
     };
+    let start = std::time::Instant::now();
     let run = campaign::run_draw(&lowered, s.mode.as_deref(), &settings, &d).map_err(err)?;
+    let variant = Variant {
+        label: format!("replay {}", seed_text::format(seed)),
+        sets: d
+            .sets
+            .iter()
+            .map(|(name, value)| Set {
+                name: name.clone(),
+                value: *value,
+            })
+            .collect(),
+        swept: None,
+    };
+    let ran = Ran {
+        spec,
+        engine: lowered.engine,
+        mode: s.mode.as_deref(),
+        variant: &variant,
+        settings: &settings,
+    };
     let r = campaign::summarise(0, seed, &run);
+    let outcome = Outcome::of(ran.report(&run, start.elapsed().as_secs_f64()), run);
     let json = serde_json::to_string_pretty(&serde_json::json!({ "result": &r, "draw": &d }))
         .map_err(err)?;
     write_file(&out.path().join("replay.json"), |w| {
         w.write_all(json.as_bytes())
     })
     .map_err(err)?;
-    write_file(&out.path().join("trace.csv"), |w| run.trace.write_csv(w)).map_err(err)?;
+    // What every `simulate` writes: trace, envelope, summary and the mode's figures.
+    let study = Study::Mode(s.mode.clone());
+    write_study(
+        spec,
+        &study,
+        std::slice::from_ref(&outcome),
+        out.path(),
+        out.path(),
+    )?;
     let verdict = if r.kept {
         "kept every constraint"
     } else {
@@ -97,7 +127,7 @@ pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miet
         say!("  stopped: {stop}");
     }
     say!("  wrote {}", out.commit().map_err(err)?.display());
-    Ok(match run.stop.map(|s| s.kind) {
+    Ok(match outcome.run.stop.map(|s| s.kind) {
         None => End::Completed,
         Some(StopKind::Interrupted) => End::Interrupted,
         Some(_) => End::Stopped,

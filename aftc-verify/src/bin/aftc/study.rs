@@ -81,7 +81,7 @@ fn run_study(
 
 /// Writes each outcome of a study into `dir` (a subdirectory per variant when there are
 /// several) while the study's figures render into `figs`; prints each constraint report.
-fn write_study(
+pub fn write_study(
     spec: &Spec,
     study: &Study,
     outcomes: &[Outcome],
