@@ -96,7 +96,10 @@ fn chattering_signals_are_drawn_to_the_extremes_of_every_step() {
     let outcomes = &all.iter().find(|(s, _)| s == &def.study).unwrap().1;
     let runs: Vec<Labelled<'_>> = outcomes.iter().map(Labelled::of).collect();
     let fig = build(def, &spec, Some(&reference), &runs);
-    for s in &fig.panels[0].series {
+    // One panel per robot (small multiples): every robot's line, panel by panel.
+    let lines: Vec<_> = fig.panels.iter().flat_map(|p| &p.series).collect();
+    assert_eq!(lines.len(), 4);
+    for s in lines {
         let robot: u32 = s.label.trim_start_matches("robot ").parse().unwrap();
         let top = s
             .finite_points()

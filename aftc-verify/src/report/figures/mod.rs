@@ -125,46 +125,9 @@ const SYMBOLS: [(&str, &str); 23] = [
     ("Gamma", "Γ"),
 ];
 
-/// Subscript forms of the characters that have one.
-const SUBSCRIPTS: [(char, char); 26] = [
-    ('0', '₀'),
-    ('1', '₁'),
-    ('2', '₂'),
-    ('3', '₃'),
-    ('4', '₄'),
-    ('5', '₅'),
-    ('6', '₆'),
-    ('7', '₇'),
-    ('8', '₈'),
-    ('9', '₉'),
-    ('a', 'ₐ'),
-    ('e', 'ₑ'),
-    ('h', 'ₕ'),
-    ('i', 'ᵢ'),
-    ('j', 'ⱼ'),
-    ('k', 'ₖ'),
-    ('l', 'ₗ'),
-    ('m', 'ₘ'),
-    ('n', 'ₙ'),
-    ('o', 'ₒ'),
-    ('p', 'ₚ'),
-    ('r', 'ᵣ'),
-    ('s', 'ₛ'),
-    ('t', 'ₜ'),
-    ('u', 'ᵤ'),
-    ('v', 'ᵥ'),
-];
-
-/// `text` in subscript characters, if every character has one.
-fn subscript(text: &str) -> Option<String> {
-    text.chars()
-        .map(|c| SUBSCRIPTS.iter().find(|(a, _)| *a == c).map(|(_, s)| *s))
-        .collect()
-}
-
-/// A name of the spec as the paper writes it: Greek letters, hats and bars, and subscripts,
-/// in subscript characters where every one has such a form, else after `_` (`z_psi` →
-/// `z_ψ`, `theta_hat_v` → `ϑ̂ᵥ`, `s_hi_l` → `s̄ₗ`, `w_v_3` → `wᵥ,₃`).
+/// A name of the spec as the paper writes it: Greek letters, hats and bars, and its
+/// subscripts in the plots' subscript markup `_{…}`, one style for every letter (`z_psi` →
+/// `z_{ψ}`, `theta_hat_v` → `ϑ̂_{v}`, `s_hi_l` → `s̄_{l}`, `w_v_3` → `w_{v,3}`).
 #[must_use]
 pub fn pretty(name: &str) -> String {
     let known = SYMBOLS
@@ -181,11 +144,7 @@ pub fn pretty(name: &str) -> String {
         return head;
     }
     let parts: Vec<String> = rest.split('_').map(pretty).collect();
-    let low: Option<Vec<String>> = parts.iter().map(|p| subscript(p)).collect();
-    match low {
-        Some(low) => format!("{head}{}", low.join(",")),
-        None => format!("{head}_{}", parts.join(",")),
-    }
+    format!("{head}_{{{}}}", parts.join(","))
 }
 
 /// A formula of the spec typeset: names as in [`pretty`], `*` as a thin space, `-` as `−`.
@@ -391,23 +350,23 @@ fn time_panels(def: &FigureDef, spec: &Spec, runs: &[Labelled<'_>]) -> Vec<Panel
             Some(*n - g.len())
         })
         .collect();
-    let by_signal = |k: usize, several: bool| (several || single(spec)).then_some(firsts[k]);
+    let by_signal = |k: usize| single(spec).then_some(firsts[k]);
     match def.panels {
-        Panels::Robot => def
-            .robots
+        // One panel per robot and group (group by group): one robot's one signal each.
+        Panels::Robot => groups
             .iter()
-            .map(|&r| {
-                let label = panel_label(def, 0, &groups);
+            .enumerate()
+            .flat_map(|(k, g)| def.robots.iter().map(move |&r| (k, g, r)))
+            .map(|(k, g, r)| {
+                let label = panel_label(def, k, std::slice::from_ref(g));
                 let title = if single(spec) {
                     label
                 } else {
                     format!("robot {r}: {label}")
                 };
                 let mut panel = Panel::new(title);
-                for (k, g) in groups.iter().enumerate() {
-                    let by = by_signal(k, groups.len() > 1);
-                    panel.series.extend(robot_series(def, spec, runs, g, r, by));
-                }
+                let by = by_signal(k);
+                panel.series.extend(robot_series(def, spec, runs, g, r, by));
                 panel
             })
             .collect(),
@@ -417,7 +376,7 @@ fn time_panels(def: &FigureDef, spec: &Spec, runs: &[Labelled<'_>]) -> Vec<Panel
             .map(|(k, g)| {
                 let mut panel = Panel::new(panel_label(def, k, std::slice::from_ref(g)));
                 for &r in &def.robots {
-                    let by = by_signal(k, false);
+                    let by = by_signal(k);
                     panel.series.extend(robot_series(def, spec, runs, g, r, by));
                 }
                 panel
@@ -537,8 +496,9 @@ fn plane_figure(
     trajectory(&def.title, &paths, &poses)
 }
 
-/// The figure `def` from the runs of its study; `reference(t)` is robot 0's position (none
-/// when the reference has no `x` and `y`).
+/// The figure `def` from the runs of its study, [decimated](Figure::decimated) to its pixel
+/// columns; `reference(t)` is robot 0's position (none when the reference has no `x` and
+/// `y`).
 #[must_use]
 pub fn build(
     def: &FigureDef,
@@ -546,10 +506,11 @@ pub fn build(
     reference: Option<&dyn Fn(f64) -> (f64, f64)>,
     runs: &[Labelled<'_>],
 ) -> Figure {
-    match def.panels {
+    let fig = match def.panels {
         Panels::Plane => plane_figure(def, spec, reference, runs),
         _ => time_figure(def, spec, runs),
-    }
+    };
+    fig.decimated()
 }
 
 #[cfg(test)]
@@ -558,15 +519,15 @@ mod tests {
 
     #[test]
     fn names_are_typeset_as_the_paper_writes_them() {
-        assert_eq!(pretty("z_psi"), "z_ψ");
-        assert_eq!(pretty("z_l"), "zₗ");
-        assert_eq!(pretty("theta_hat_v"), "ϑ̂ᵥ");
-        assert_eq!(pretty("varsigma_hat_omega"), "ς̂_ω");
+        assert_eq!(pretty("z_psi"), "z_{ψ}");
+        assert_eq!(pretty("z_l"), "z_{l}");
+        assert_eq!(pretty("theta_hat_v"), "ϑ̂_{v}");
+        assert_eq!(pretty("varsigma_hat_omega"), "ς̂_{ω}");
         assert_eq!(pretty("vhat"), "v̂");
-        assert_eq!(pretty("tau_v"), "τᵥ");
-        assert_eq!(pretty("w_v_3"), "wᵥ,₃");
+        assert_eq!(pretty("tau_v"), "τ_{v}");
+        assert_eq!(pretty("w_v_3"), "w_{v,3}");
         assert_eq!(swept_symbol(&["s_hi_l".into(), "s_hi_psi".into()]), "s̄");
-        assert_eq!(typeset("-delta_l*Phi_l"), "−δₗ\u{2009}Φₗ");
+        assert_eq!(typeset("-delta_l*Phi_l"), "−δ_{l}\u{2009}Φ_{l}");
     }
 
     #[test]

@@ -5,6 +5,9 @@ use super::{Chart, Colour, Drawn, Figure, Panel};
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 
+/// The opacity of a bar's colour over white (drawn opaque: stacked bars do not overlap).
+pub(super) const BAR_TINT: f64 = 0.55;
+
 /// Histogram bars: `counts[i]` values fell in `[edges[i], edges[i + 1])`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Bars {
@@ -134,14 +137,11 @@ where
 {
     for set in bars {
         let colour = set.colour.rgb();
+        let fill = set.colour.tint(BAR_TINT);
         let rects = bar_rects(set)
             .filter(|r| r.3 > r.2)
             .map(|(a, b, lo, hi)| [(a, lo), (b, hi)]);
-        chart.draw_series(
-            rects
-                .clone()
-                .map(|r| Rectangle::new(r, colour.mix(0.55).filled())),
-        )?;
+        chart.draw_series(rects.clone().map(|r| Rectangle::new(r, fill.filled())))?;
         chart.draw_series(rects.map(|r| Rectangle::new(r, colour.stroke_width(1))))?;
     }
     Ok(())

@@ -24,6 +24,8 @@ const X_AREA: u32 = 78;
 const X_GAP: u32 = 10;
 const TITLE_PAD: i32 = 14;
 const HEADING_PX: f64 = 22.0;
+/// The opacity of a band's colour over the white plotting area (drawn opaque, under the grid).
+pub(super) const BAND_TINT: f64 = 0.13;
 /// The smallest title font before the title is broken in two lines.
 const TITLE_MIN_PX: f64 = 26.0;
 
@@ -268,7 +270,7 @@ fn equalize(x: (f64, f64), y: (f64, f64), (w, h): (f64, f64)) -> ((f64, f64), (f
     (around(x, w), around(y, h))
 }
 
-fn fit_x(fig: &Figure) -> (f64, f64) {
+pub(super) fn fit_x(fig: &Figure) -> (f64, f64) {
     let xs = fig.panels.iter().flat_map(|p| panel_points(p).map(|q| q.0));
     let xs = xs.chain(fig.events.iter().map(|e| e.x));
     let pad = if fig.equal_aspect { 0.05 } else { 0.0 };
@@ -276,7 +278,7 @@ fn fit_x(fig: &Figure) -> (f64, f64) {
 }
 
 /// The y range of a panel's content (within the x-window, if one is given).
-fn fit_y(panel: &Panel, window: Option<(f64, f64)>) -> (f64, f64) {
+pub(super) fn fit_y(panel: &Panel, window: Option<(f64, f64)>) -> (f64, f64) {
     let inside = |p: &Point| window.is_none_or(|(a, b)| p.0 >= a && p.0 <= b);
     let ys = panel_points(panel).filter(inside).map(|q| q.1);
     let (lo, hi) = widen(extent(ys), 0.05);
@@ -323,8 +325,8 @@ where
         .x_label_area_size(if last { X_AREA } else { X_GAP })
         .y_label_area_size(Y_AREA)
         .build_cartesian_2d(view.x0..view.x1, view.y0..view.y1)?;
-    draw_mesh(&mut chart, fig, panel, view, last)?;
     draw_bands(&mut chart, &fig.bands, view)?;
+    draw_mesh(&mut chart, fig, panel, view, last)?;
     draw_bars(&mut chart, &panel.bars)?;
     let height = f64::from(chart.plotting_area().dim_in_pixel().1);
     draw_lines(&mut chart, &panel.series, view, height)?;
@@ -415,7 +417,7 @@ where
         if a.partial_cmp(&b) != Some(Ordering::Less) {
             continue;
         }
-        let fill = band.colour.rgb().mix(0.13).filled();
+        let fill = band.colour.tint(BAND_TINT).filled();
         chart.draw_series([Rectangle::new([(a, view.y0), (b, view.y1)], fill)])?;
     }
     Ok(())

@@ -1,7 +1,8 @@
 //! Legends: the entries of a panel or of a whole figure, a box in the free corner of a panel
 //! (or headroom made above the data for it), and the strip under a figure's title.
 
-use super::bars::bar_rects;
+use super::bars::{BAR_TINT, bar_rects};
+use super::frame::BAND_TINT;
 use super::lines::{clip_segment, dash_pattern, extent};
 use super::marks::{Pixel, marker_mark};
 use super::{Colour, Figure, LEGEND_PX, LineStyle, Markers, Panel, View, font};
@@ -99,12 +100,12 @@ where
         }
         Glyph::Bar(c) | Glyph::Band(c) => {
             let fill = if matches!(e.glyph, Glyph::Bar(_)) {
-                0.55
+                BAR_TINT
             } else {
-                0.25
+                2.0 * BAND_TINT
             };
             let r = [(x + 8, y - 9), (x + 32, y + 9)];
-            area.draw(&Rectangle::new(r, c.rgb().mix(fill).filled()))?;
+            area.draw(&Rectangle::new(r, c.tint(fill).filled()))?;
             area.draw(&Rectangle::new(r, c.rgb().stroke_width(1)))?;
         }
         Glyph::Event(c) => {

@@ -40,10 +40,7 @@ pub(super) fn ordered((a, b): (f64, f64)) -> (f64, f64) {
 /// Few enough points to draw: min/max per pixel column for series with increasing x,
 /// sub-pixel steps dropped for paths (x–y curves).
 pub(super) fn thin(points: &[Point], view: View) -> Vec<Point> {
-    if points
-        .windows(2)
-        .all(|w| w[1].0.partial_cmp(&w[0].0) != Some(Ordering::Less))
-    {
+    if x_sorted(points) {
         min_max_columns(points, (view.x0, view.x1), view.columns)
     } else {
         drop_short_steps(points, view)
@@ -117,6 +114,89 @@ pub(super) fn min_max_columns(
     out
 }
 
+/// How far, in pixels, a simplified line may stray from the line through every point: a
+/// quarter of the 1-px grid that the drawing snaps every point to.
+pub(super) const TOLERANCE_PX: f64 = 0.25;
+
+/// The points of a finite run that its line needs (Ramer–Douglas–Peucker): every point left
+/// out lies within `tolerance` pixels of the segment between the kept points around it,
+/// measured with `scale` pixels per data unit in x and y. The ends are always kept.
+pub(super) fn simplify(run: &[Point], scale: (f64, f64), tolerance: f64) -> Vec<Point> {
+    let n = run.len();
+    if n < 3 {
+        return run.to_vec();
+    }
+    let px = |p: Point| (p.0 * scale.0, p.1 * scale.1);
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[n - 1] = true;
+    let mut spans = vec![(0, n - 1)];
+    while let Some((a, b)) = spans.pop() {
+        let (pa, pb) = (px(run[a]), px(run[b]));
+        let far = (a + 1..b)
+            .map(|i| (i, distance_to_segment(px(run[i]), pa, pb)))
+            .max_by(|u, v| u.1.total_cmp(&v.1));
+        if let Some((i, _)) = far.filter(|&(_, d)| d > tolerance) {
+            keep[i] = true;
+            spans.push((a, i));
+            spans.push((i, b));
+        }
+    }
+    run.iter()
+        .zip(keep)
+        .filter_map(|(&p, k)| k.then_some(p))
+        .collect()
+}
+
+/// The distance of `p` from the segment `a`–`b`.
+fn distance_to_segment(p: Point, a: Point, b: Point) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let length2 = dx * dx + dy * dy;
+    let t = if length2 > 0.0 {
+        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / length2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p.0 - a.0 - t * dx).hypot(p.1 - a.1 - t * dy)
+}
+
+/// Whether the points' x never decreases (a time series, not a path).
+pub(super) fn x_sorted(points: &[Point]) -> bool {
+    points
+        .windows(2)
+        .all(|w| w[1].0.partial_cmp(&w[0].0) != Some(Ordering::Less))
+}
+
+/// The envelope's bins merged per column of `columns` equal columns of `x_range`: each
+/// column's first x, lowest low and highest high; non-finite bins are kept as they are.
+pub(super) fn merge_bins(
+    bins: &[(f64, f64, f64)],
+    (x0, x1): (f64, f64),
+    columns: usize,
+) -> Vec<(f64, f64, f64)> {
+    let scale = columns.max(1) as f64 / (x1 - x0);
+    let mut out: Vec<(f64, f64, f64)> = Vec::new();
+    let mut current: Option<i64> = None;
+    for &(x, lo, hi) in bins {
+        if !(x.is_finite() && lo.is_finite() && hi.is_finite()) {
+            out.push((x, lo, hi));
+            current = None;
+            continue;
+        }
+        let index = ((x - x0) * scale).floor() as i64;
+        match out.last_mut() {
+            Some(last) if current == Some(index) => {
+                *last = (last.0, last.1.min(lo), last.2.max(hi))
+            }
+            _ => {
+                out.push((x, lo, hi));
+                current = Some(index);
+            }
+        }
+    }
+    out
+}
+
 /// Drops points closer than about a pixel to the last kept one (keeping each run's last point);
 /// non-finite points become [`BREAK`]s.
 fn drop_short_steps(points: &[Point], view: View) -> Vec<Point> {
@@ -186,12 +266,19 @@ pub(super) fn clip_segment(p: Point, q: Point, view: View) -> Option<(Point, Poi
     })
 }
 
+/// Pixels per data unit in x and y of a view drawn `height` pixels tall.
+pub(super) fn pixel_scale(view: View, height: f64) -> (f64, f64) {
+    (
+        view.columns.max(1) as f64 / (view.x1 - view.x0),
+        height / (view.y1 - view.y0),
+    )
+}
+
 /// Splits a run at every vertex where it turns back sharply (by more than 120°, in pixels):
 /// a wide stroke joins its segments with mitres, and the mitre of a sharp spike reaches far
 /// beyond the spike's tip, out of the plotting area.
 pub(super) fn split_sharp_turns(run: &[Point], view: View, height: f64) -> Vec<Vec<Point>> {
-    let sx = view.columns.max(1) as f64 / (view.x1 - view.x0);
-    let sy = height / (view.y1 - view.y0);
+    let (sx, sy) = pixel_scale(view, height);
     let px = |p: Point| (p.0 * sx, p.1 * sy);
     let mut out = vec![Vec::new()];
     for (i, &p) in run.iter().enumerate() {
@@ -296,7 +383,9 @@ where
 {
     let style = s.colour.rgb().stroke_width(s.width);
     let pattern = dash_pattern(s.style, s.width);
+    let scale = pixel_scale(view, height);
     for run in clip_runs(&thin(&s.points, view), view) {
+        let run = simplify(&run, scale, TOLERANCE_PX);
         match pattern {
             None => {
                 let pieces = split_sharp_turns(&run, view, height);
@@ -332,11 +421,12 @@ where
         .map(|(_, stroke)| stroke)
         .collect();
     let half = 0.5 * f64::from(s.width) * (view.x1 - view.x0) / view.columns.max(1) as f64;
+    let scale = pixel_scale(view, height);
     let shapes = stroke_union(&strokes, half);
     chart.draw_series(
         shapes
-            .into_iter()
-            .map(|outline| Polygon::new(outline, fill)),
+            .iter()
+            .map(|outline| Polygon::new(simplify(outline, scale, TOLERANCE_PX), fill)),
     )?;
     Ok(())
 }

@@ -13,9 +13,12 @@
 //! panels in a second column zoomed into an x-window ([`Figure::zoom`]), e.g. the steady state
 //! after the transient.
 //!
-//! Long series are thinned to at most two points (the minimum and the maximum) per pixel column,
-//! so spikes stay visible and SVGs stay small; an envelope draws, per pixel column, the range of
-//! every sample it holds. Everything is clipped to the plotting area. Non-finite samples break
+//! Long series are decimated to at most two points (the minimum and the maximum) per pixel
+//! column ([`Figure::decimated`], and again when drawn), so spikes stay visible, and each
+//! line is then drawn through only the points it needs to stay within a quarter pixel of
+//! every point (in pixels, where the drawing snaps them to whole pixels), so SVGs stay small
+//! and fast to rasterize; an envelope draws, per pixel column, the range of every sample it
+//! holds. Everything is clipped to the plotting area. Non-finite samples break
 //! the line and are counted by [`Figure::non_finite_count`].
 //!
 //! ```
@@ -41,6 +44,7 @@ mod frame;
 mod legend;
 mod lines;
 mod marks;
+mod svg;
 
 pub use bars::{Bars, histogram, stacked_histogram};
 pub use marks::{MarkerShape, Markers, PathSample, Pose, RobotPath, trajectory};
@@ -61,6 +65,9 @@ pub const PALETTE: [(u8, u8, u8); 6] = [
     (230, 159, 0),   // orange
     (86, 180, 233),  // sky blue
 ];
+
+/// Columns per pixel of a figure's width that [`Figure::decimated`] keeps.
+pub const DECIMATION: u32 = 2;
 
 /// A colour of a line, band, bar or marker.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -96,6 +103,14 @@ impl Colour {
             Self::Rgb(r, g, b) => (r, g, b),
         };
         RGBColor(r, g, b)
+    }
+
+    /// The colour laid at opacity `share` over white, as an opaque colour (a tint that
+    /// needs no blending when drawn on white: no layer for the rasterizer to compose).
+    pub fn tint(self, share: f64) -> RGBColor {
+        let RGBColor(r, g, b) = self.rgb();
+        let over_white = |c: u8| (255.0 - share * (255.0 - f64::from(c))).round() as u8;
+        RGBColor(over_white(r), over_white(g), over_white(b))
     }
 }
 
@@ -181,6 +196,41 @@ impl Series {
             .copied()
             .chain(bins)
             .filter(|&p| lines::is_finite(p))
+    }
+
+    /// The series decimated to `columns` equal columns of `x_range`: a line whose x never
+    /// decreases keeps its lowest and highest point per column (in their order), an
+    /// envelope one bin per column (its lowest low and highest high), the series' first and
+    /// last points kept; a path (an x–y curve)
+    /// is left as it is. Drawn at no more than one pixel column per `columns`, the
+    /// decimated series is the series: every column's extremes are kept.
+    #[must_use]
+    pub fn decimated(self, x_range: (f64, f64), columns: usize) -> Self {
+        let points = if lines::x_sorted(&self.points) {
+            let mut kept = lines::min_max_columns(&self.points, x_range, columns);
+            // The ends too, so that the x range the figure fits to stays the series'.
+            let ends = (self.points.first().copied(), self.points.last().copied());
+            if let (Some(first), Some(&k)) = (ends.0.filter(|&p| lines::is_finite(p)), kept.first())
+            {
+                if first != k {
+                    kept.insert(0, first);
+                }
+            }
+            if let (Some(last), Some(&k)) = (ends.1.filter(|&p| lines::is_finite(p)), kept.last()) {
+                if last != k {
+                    kept.push(last);
+                }
+            }
+            kept
+        } else {
+            self.points
+        };
+        let envelope = lines::merge_bins(&self.envelope, x_range, columns);
+        Self {
+            points,
+            envelope,
+            ..self
+        }
     }
 
     fn non_finite_count(&self) -> usize {
@@ -364,6 +414,33 @@ impl Figure {
         }
     }
 
+    /// The figure with every series [decimated](Series::decimated) to
+    /// [`DECIMATION`] columns per pixel of its width over the x range its panels show, the
+    /// zoomed one included: visually lossless (each pixel column keeps its extremes to
+    /// within half a pixel in x), and what is drawn, laid out and written is no longer the
+    /// length of the runs.
+    #[must_use]
+    pub fn decimated(mut self) -> Self {
+        let x = self
+            .x_range
+            .map_or_else(|| frame::fit_x(&self), lines::ordered);
+        let (width, _) = self.pixel_size();
+        let span = x.1 - x.0;
+        let zoom = self.zoom.as_ref().map_or(1.0, |z| {
+            let (a, b) = lines::ordered(z.x_range);
+            (span / (b - a)).max(1.0)
+        });
+        let columns = (f64::from(DECIMATION * width.max(1)) * zoom).ceil() as usize;
+        for panel in &mut self.panels {
+            let series = std::mem::take(&mut panel.series);
+            panel.series = series
+                .into_iter()
+                .map(|s| s.decimated(x, columns))
+                .collect();
+        }
+        self
+    }
+
     /// Number of non-finite samples that cannot be drawn (series points, histogram values,
     /// marker poses).
     pub fn non_finite_count(&self) -> usize {
@@ -392,8 +469,31 @@ impl Figure {
         } else {
             0
         };
-        let tall = 160 + legend + 240 * self.panels.len() as u32;
-        self.size.unwrap_or((1200, tall.max(800)))
+        let tall = (160 + legend + 240 * self.panels.len() as u32).max(800);
+        let wide = if self.equal_aspect {
+            self.fitted_width(tall)
+        } else {
+            1200
+        };
+        self.size.unwrap_or((wide, tall))
+    }
+
+    /// The width at which a figure of equal aspect `height` pixels tall shows its data with
+    /// little x range added: the plotting area takes the data's aspect (the room around it
+    /// estimated), within 600–1600 px.
+    fn fitted_width(&self, height: u32) -> u32 {
+        const ROOM: (f64, f64) = (180.0, 160.0);
+        let x = frame::fit_x(self);
+        let ys = self.panels.iter().map(|p| frame::fit_y(p, None));
+        let y = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |a, b| {
+            (a.0.min(b.0), a.1.max(b.1))
+        });
+        let aspect = (x.1 - x.0) / (y.1 - y.0);
+        if !(aspect.is_finite() && aspect > 0.0) {
+            return 1200;
+        }
+        let width = ROOM.0 + (f64::from(height) - ROOM.1) * aspect;
+        width.clamp(600.0, 1600.0).round() as u32
     }
 }
 
@@ -538,7 +638,7 @@ fn font_registered() -> bool {
 fn svg_text(fig: &Figure, path: &Path) -> Result<(String, frame::Frame), PlotError> {
     let mut text = String::new();
     let frame = {
-        let root = SVGBackend::with_string(&mut text, fig.pixel_size()).into_drawing_area();
+        let root = svg::Svg::new(&mut text, fig.pixel_size()).into_drawing_area();
         let frame = frame::draw_figure(fig, &root).map_err(|e| draw_error(path, e))?;
         root.present().map_err(|e| draw_error(path, e))?;
         frame
@@ -568,6 +668,15 @@ fn fonts() -> std::sync::Arc<resvg::usvg::fontdb::Database> {
         .clone()
 }
 
+/// How the rasterizer reads an SVG: the embedded DejaVu Sans for every text.
+fn svg_options() -> resvg::usvg::Options<'static> {
+    resvg::usvg::Options {
+        fontdb: fonts(),
+        font_family: "DejaVu Sans".into(),
+        ..resvg::usvg::Options::default()
+    }
+}
+
 /// Rasterizes an SVG of `size` pixels on white, with text laid out by a shaping engine
 /// (combining hats and bars sit on their letters).
 fn rasterize(
@@ -575,12 +684,7 @@ fn rasterize(
     (w, h): (u32, u32),
     path: &Path,
 ) -> Result<resvg::tiny_skia::Pixmap, PlotError> {
-    let opt = resvg::usvg::Options {
-        fontdb: fonts(),
-        font_family: "DejaVu Sans".into(),
-        ..resvg::usvg::Options::default()
-    };
-    let tree = resvg::usvg::Tree::from_str(svg, &opt).map_err(|e| draw_error(path, e))?;
+    let tree = resvg::usvg::Tree::from_str(svg, &svg_options()).map_err(|e| draw_error(path, e))?;
     let mut pixmap = resvg::tiny_skia::Pixmap::new(w.max(1), h.max(1))
         .ok_or_else(|| draw_error(path, "empty image"))?;
     pixmap.fill(resvg::tiny_skia::Color::WHITE);
