@@ -12,8 +12,11 @@
 //! - `certify!("specs/my.toml")` expands into one `#[test]` per `[[claims]]` entry of the
 //!   spec. Each calls `aftc_verify::verify::check_claim`: a claim marked
 //!   `expect = "holds"` fails its test unless it is certified (or sampled where the claim
-//!   says that is enough); `expect = "fails"` needs a counterexample. The failure message is
-//!   the report line with the counterexample.
+//!   says that is enough); `expect = "fails"` needs a counterexample; a claim without an
+//!   expectation fails its test. The failure message is the report line with the
+//!   counterexample. The expansion calls `::aftc_verify::verify::check_claim`, a crate a
+//!   procedural macro cannot bring along: the calling crate depends on `aftc-verify` itself
+//!   (as a dev-dependency, for tests).
 //!
 //! ```text
 //! aftc_macros::controller!("specs/li2023.toml");
