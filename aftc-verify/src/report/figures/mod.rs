@@ -410,6 +410,47 @@ fn stop_events(runs: &[Labelled<'_>]) -> Vec<Event> {
         .collect()
 }
 
+/// The share of the x range before a stop whose samples may be left off a panel's scale.
+const STOP_SPIKE: f64 = 0.01;
+
+/// Scales `panel` to its data without the samples of the last [`STOP_SPIKE`] of `t_end`
+/// before a series ends at one of `stops` (the evaluation that broke a constraint is often
+/// far off the rest: Fig. 16's 5·10⁴ N·m against a few hundred), when those samples would
+/// take more than two thirds of the axis; whether it did. The lines are clipped there.
+fn scale_past_stops(panel: &mut Panel, stops: &[f64], t_end: f64) -> bool {
+    let window = STOP_SPIKE * t_end;
+    // Where each series ends, if that is at a stop: its samples after `end - window` go.
+    let cut: Vec<Option<f64>> = panel
+        .series
+        .iter()
+        .map(|s| {
+            let end = s.finite_points().last()?.0;
+            stops
+                .iter()
+                .any(|&t| (end - t).abs() <= window)
+                .then_some(end - window)
+        })
+        .collect();
+    let extent = |all: bool| {
+        let ys = panel.series.iter().zip(&cut).flat_map(|(s, &cut)| {
+            s.finite_points()
+                .filter(move |p| all || cut.is_none_or(|c| p.0 <= c))
+                .map(|p| p.1)
+        });
+        ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
+            (lo.min(y), hi.max(y))
+        })
+    };
+    let (full, rest) = (extent(true), extent(false));
+    let span = |r: (f64, f64)| r.1 - r.0;
+    if !(span(rest) > 0.0 && span(rest) < span(full) / 3.0) {
+        return false;
+    }
+    let pad = 0.05 * span(rest);
+    panel.y_range = Some((rest.0 - pad, rest.1 + pad));
+    true
+}
+
 fn time_figure(def: &FigureDef, spec: &Spec, runs: &[Labelled<'_>]) -> Figure {
     let ends = runs
         .iter()
@@ -423,6 +464,20 @@ fn time_figure(def: &FigureDef, spec: &Spec, runs: &[Labelled<'_>]) -> Figure {
     }
     fig.events = stop_events(runs);
     fig.panels = time_panels(def, spec, runs);
+    let stops: Vec<f64> = runs
+        .iter()
+        .filter_map(|r| r.stop.as_ref().map(|s| s.0))
+        .collect();
+    let mut off_scale = false;
+    for panel in &mut fig.panels {
+        off_scale |= scale_past_stops(panel, &stops, t_end);
+    }
+    if off_scale {
+        for e in &mut fig.events {
+            e.label
+                .push_str("; the last steps before it are off the scale");
+        }
+    }
     if def.bounds {
         fig.zoom = Some(zoom(spec.simulation.transient, t_end));
     }
