@@ -4,7 +4,6 @@
 //! (spec file and hash, aftc version, command line, mode, overrides, integrator).
 
 use crate::models::{Engine, model_for};
-use crate::report::plot::Figure;
 use crate::stream::{ByColumn, by_column as by_column_of, written_while_running};
 use aftc_core::sim::{Integrator, Run, Settings, Stop, StopKind, simulate};
 use aftc_core::spec::{OverrideError, Spec, Study};
@@ -340,6 +339,54 @@ impl RunReport {
     }
 }
 
+/// What a run was: the spec, the implementation, the mode, the variant and the settings
+/// it ran with.
+pub struct Ran<'a> {
+    /// The spec.
+    pub spec: &'a Spec,
+    /// Generated code or interpreter.
+    pub engine: Engine,
+    /// The mode, if any.
+    pub mode: Option<&'a str>,
+    /// The variant.
+    pub variant: &'a Variant,
+    /// The settings.
+    pub settings: &'a Settings,
+}
+
+impl Ran<'_> {
+    /// The report of `run`, which took `wall_seconds`.
+    #[must_use]
+    pub fn report(&self, run: &Run, wall_seconds: f64) -> RunReport {
+        let settings = self.settings;
+        RunReport {
+            aftc_version: env!("CARGO_PKG_VERSION"),
+            command: std::env::args().collect(),
+            spec: SpecFile::of(self.spec),
+            engine: self.engine,
+            mode: self.mode.map(str::to_string),
+            variant: self.variant.clone(),
+            t_end: settings.t_end,
+            integrator: settings.integrator,
+            lanes: settings.lanes,
+            output_interval: settings.output,
+            completed: run.stop.is_none(),
+            t_reached: run.t,
+            stop: run.stop.as_ref().map(StopReport::from),
+            all_bounds_kept: run.summary.margins.iter().all(|m| m.kept),
+            steps: Steps {
+                accepted: run.steps,
+                rejected: run.rejected,
+                evaluations: run.evals,
+                scalar_fallbacks: run.scalar_fallbacks,
+                steps_retaken: run.steps_retaken,
+            },
+            wall_seconds,
+            summary: run.summary.clone(),
+        }
+    }
+}
+
 /// A finished variant: its report and the run.
 pub struct Outcome {
     /// The report.
@@ -352,6 +399,21 @@ pub struct Outcome {
     /// Its trace by column (laid out by the writer while the run went on, when it was
     /// streamed).
     pub by_column: ByColumn,
+}
+
+impl Outcome {
+    /// The outcome of a run that was not written while it ran ([`write_outcome`] writes
+    /// its trace and envelope).
+    #[must_use]
+    pub fn of(report: RunReport, run: Run) -> Outcome {
+        let by_column = by_column_of(&run.trace);
+        Outcome {
+            report,
+            run,
+            streamed_to: None,
+            by_column,
+        }
+    }
 }
 
 /// The directory of variant `v`'s files under `dir`: `dir` itself when it is the study's
@@ -381,8 +443,6 @@ pub fn run_variants(
     out: Option<&Path>,
 ) -> Result<Vec<Outcome>, String> {
     let (model, engine) = model_for(spec).map_err(|e| e.to_string())?;
-    let command: Vec<String> = std::env::args().collect();
-    let file = SpecFile::of(spec);
     let alone = variants.len() == 1;
     variants
         .par_iter()
@@ -411,31 +471,15 @@ pub fn run_variants(
                 false => format!("variant [{}]: {e}", v.label),
             })?;
             let by_column = by_column.unwrap_or_else(|| by_column_of(&run.trace));
-            let report = RunReport {
-                aftc_version: env!("CARGO_PKG_VERSION"),
-                command: command.clone(),
-                spec: file.clone(),
+            let wall_seconds = start.elapsed().as_secs_f64();
+            let ran = Ran {
+                spec,
                 engine,
-                mode: mode.map(str::to_string),
-                variant: v.clone(),
-                t_end: settings.t_end,
-                integrator: settings.integrator,
-                lanes: settings.lanes,
-                output_interval: settings.output,
-                completed: run.stop.is_none(),
-                t_reached: run.t,
-                stop: run.stop.as_ref().map(StopReport::from),
-                all_bounds_kept: run.summary.margins.iter().all(|m| m.kept),
-                steps: Steps {
-                    accepted: run.steps,
-                    rejected: run.rejected,
-                    evaluations: run.evals,
-                    scalar_fallbacks: run.scalar_fallbacks,
-                    steps_retaken: run.steps_retaken,
-                },
-                wall_seconds: start.elapsed().as_secs_f64(),
-                summary: run.summary.clone(),
+                mode,
+                variant: v,
+                settings,
             };
+            let report = ran.report(&run, wall_seconds);
             Ok(Outcome {
                 report,
                 run,
@@ -503,113 +547,4 @@ pub fn study_of(mode: Option<&str>, sweep: Option<&str>) -> Study {
         Some(s) => Study::Sweep(s.replace(' ', "")),
         None => Study::Mode(mode.map(str::to_string)),
     }
-}
-
-/// The figures written by [`render_figures`].
-#[derive(Debug, Default)]
-pub struct Rendered {
-    /// The files (SVG and PNG of each figure).
-    pub files: Vec<PathBuf>,
-    /// Samples that could not be drawn (non-finite), per figure id; empty when none.
-    pub non_finite: Vec<(String, usize)>,
-}
-
-/// Renders the spec's figures of `study` from its outcomes into `dir`, in parallel.
-///
-/// # Errors
-/// A message naming the figure that could not be written.
-pub fn render_figures(
-    spec: &Spec,
-    study: &Study,
-    outcomes: &[Outcome],
-    dir: &Path,
-) -> Result<Rendered, String> {
-    use crate::report::figures::{Labelled, build};
-    let positioned = ["x", "y"]
-        .iter()
-        .all(|n| spec.reference.iter().any(|d| d.name == *n));
-    let reference = positioned.then(|| reference_xy(spec)).transpose()?;
-    let reference = reference
-        .as_ref()
-        .map(|r| r as &(dyn Fn(f64) -> (f64, f64) + Sync));
-    let runs: Vec<Labelled<'_>> = outcomes.iter().map(Labelled::of).collect();
-    let defs: Vec<_> = spec.figures.iter().filter(|f| &f.study == study).collect();
-    let figs: Vec<_> = defs
-        .par_iter()
-        .map(|def| build(def, spec, reference.map(|r| r as _), &runs))
-        .collect();
-    let done = longest_first(&figs, |k, fig| -> Result<_, String> {
-        let files = crate::report::plot::render(fig, &dir.join(&defs[k].id))
-            .map_err(|e| format!("figure {}: {e}", defs[k].id))?;
-        Ok((files, (defs[k].id.clone(), fig.non_finite_count())))
-    });
-    let done: Vec<(Vec<PathBuf>, (String, usize))> = done.into_iter().collect::<Result<_, _>>()?;
-    let mut out = Rendered::default();
-    for (files, skipped) in done {
-        out.files.extend(files);
-        if skipped.1 > 0 {
-            out.non_finite.push(skipped);
-        }
-    }
-    Ok(out)
-}
-
-/// `draw(k, fig)` for every figure, on every thread of the pool, each thread taking the
-/// costliest figure not yet taken ([`Figure::work`]): the figures end close together.
-/// The results are in the figures' order.
-fn longest_first<R: Send + Sync>(
-    figs: &[Figure],
-    draw: impl Fn(usize, &Figure) -> R + Sync,
-) -> Vec<R> {
-    let mut order: Vec<usize> = (0..figs.len()).collect();
-    order.sort_by_key(|&k| std::cmp::Reverse(figs[k].work()));
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::OnceLock<R>> = figs.iter().map(|_| Default::default()).collect();
-    (0..rayon::current_num_threads().min(figs.len()))
-        .into_par_iter()
-        .for_each(|_| {
-            while let Some(&k) = order.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
-            {
-                let _ = slots[k].set(draw(k, &figs[k]));
-            }
-        });
-    slots
-        .into_iter()
-        .filter_map(std::sync::OnceLock::into_inner)
-        .collect()
-}
-
-/// Robot 0's position as a function of time, through the model's reference block.
-///
-/// # Errors
-/// When the spec's reference exports no `x` and `y`, or its model cannot be built.
-pub fn reference_xy(spec: &Spec) -> Result<impl Fn(f64) -> (f64, f64) + Sync, String> {
-    use aftc_core::program::{Program, Role};
-    use aftc_core::rt::Block;
-    let (model, _) = model_for(spec).map_err(|e| e.to_string())?;
-    let prog = Program::new(spec).map_err(|e| e.to_string())?;
-    let params = spec
-        .param_table(None, &[])
-        .map_err(|e| e.to_string())?
-        .values
-        .into_iter()
-        .next()
-        .unwrap_or_default();
-    let outputs = &prog.block(Block::Reference).outputs;
-    let index = |name: &str| {
-        outputs
-            .iter()
-            .position(|o| o.name == name && o.role == Role::Export)
-            .or_else(|| outputs.iter().position(|o| o.name == name))
-            .ok_or_else(|| format!("the reference of `{}` exports no `{name}`", spec.name))
-    };
-    let (ix, iy) = (index("x")?, index("y")?);
-    let n = outputs.len();
-    Ok(move |t: f64| {
-        let mut out = vec![f64::NAN; n];
-        match model.eval(Block::Reference, &params, &[t], &mut out) {
-            Ok(()) => (out[ix], out[iy]),
-            Err(_) => (f64::NAN, f64::NAN),
-        }
-    })
 }

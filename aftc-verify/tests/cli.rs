@@ -54,7 +54,7 @@ fn a_stopped_run_exits_3_and_its_summary_says_what_broke() {
     let d = scratch("stopped");
     let o = aftc(&["simulate", "--mode", "traditional", "--t-end", "20"], &d);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
-    let s = json(&d.join("out/summary.json"));
+    let s = json(&d.join("out/simulate/summary.json"));
     assert_eq!(s["stop"]["reason"], "left_domain");
     assert_eq!(s["all_bounds_kept"], false);
     let (robot, signal) = (&s["stop"]["robot"], &s["stop"]["signal"]);
@@ -84,7 +84,7 @@ fn a_completed_run_exits_0_with_its_provenance_and_null_errors_after_a_transient
         &d,
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let s = json(&d.join("out/summary.json"));
+    let s = json(&d.join("out/simulate/summary.json"));
     assert_eq!(s["aftc_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(
         s["integrator"],
@@ -128,7 +128,7 @@ fn a_completed_run_exits_0_with_its_provenance_and_null_errors_after_a_transient
             .iter()
             .all(|m| m["max_abs_after_transient"].is_null())
     );
-    let trace = std::fs::read_to_string(d.join("out/trace.csv")).unwrap();
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
     let last = trace.lines().last().unwrap();
     assert!(
         last.starts_with("1.0,"),
@@ -182,7 +182,14 @@ fn flags_that_do_not_apply_and_values_out_of_range_are_usage_errors() {
     usage_error(&["simulate", "--replay", "0x1", "--mode", "fast"], modes);
     usage_error(&["campaign", "--runs", "2", "--mode", "fast"], modes);
     usage_error(&["verify", "--t-end", "5"], "--theorem1");
-    usage_error(&["verify", "--claim", "no such claim"], "matches no claim");
+    usage_error(&["verify", "--claim", "no such claim"], "selects no claim");
+    usage_error(&["verify", "--claim", "=tanh fact"], "selects no claim");
+    for budget in ["-3s", "0s", "5 parsecs", "fast"] {
+        usage_error(
+            &["verify", "--budget", budget],
+            &format!("--budget {budget}: `"),
+        );
+    }
     for (set, says) in [
         ("eps@9=1", "`9` is not a follower"),
         ("eps@0=1", "`0` is not a follower"),
@@ -281,38 +288,157 @@ fn another_mode_into_the_same_out_leaves_nothing_of_the_previous_run() {
         aftc(&["simulate", "--t-end", "1"], &d).status.code(),
         Some(0)
     );
-    assert!(d.join("out/fig04.png").is_file());
+    assert!(d.join("out/simulate/fig04.png").is_file());
     let o = aftc(&["simulate", "--mode", "traditional", "--t-end", "1"], &d);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    let files = names(&d.join("out"));
+    let files = names(&d.join("out/simulate"));
     assert!(!files.iter().any(|f| f.starts_with("fig04")), "{files:?}");
     assert!(files.iter().any(|f| f == "fig10.png"), "{files:?}");
-    assert_eq!(json(&d.join("out/summary.json"))["mode"], "traditional");
-    assert_eq!(names(&d), ["out"], "no partial directory is left");
+    assert_eq!(
+        json(&d.join("out/simulate/summary.json"))["mode"],
+        "traditional"
+    );
+    assert_eq!(
+        names(&d.join("out")),
+        ["simulate"],
+        "no partial directory is left"
+    );
 }
 
+/// Every command writes into a folder of its own by default, so none deletes another's
+/// results; an `--out` that holds another command's output is refused, naming it, and
+/// left as it was.
 #[test]
-fn concurrent_runs_into_one_out_leave_one_whole_run() {
+fn no_command_deletes_what_another_command_wrote() {
+    let d = scratch("no-loss");
+    let campaign = ["campaign", "--runs", "1", "--t-end", "1", "--dwell", "1"];
+    assert_eq!(aftc(&campaign, &d).status.code(), Some(0));
+    let o = aftc(&["paper", "--t-end", "0.5"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = aftc(&["simulate", "--t-end", "0.5"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = aftc(&["simulate", "--replay", "0x1", "--t-end", "0.5"], &d);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    assert_eq!(
+        names(&d.join("out")),
+        ["campaign", "paper", "replay", "simulate"]
+    );
+    let before = std::fs::read(d.join("out/campaign/campaign.json")).unwrap();
+    assert!(d.join("out/paper/fig04.png").is_file());
+    assert!(d.join("out/simulate/summary.json").is_file());
+    for out in ["out", "."] {
+        let o = aftc(&["simulate", "--t-end", "0.5", "--out", out], &d);
+        assert_eq!(o.status.code(), Some(1), "--out {out}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("holds the output of another aftc command")
+                && stderr(&o).contains("out/campaign"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    assert_eq!(
+        std::fs::read(d.join("out/campaign/campaign.json")).unwrap(),
+        before
+    );
+    assert!(d.join("out/paper/fig04.png").is_file());
+    assert_eq!(
+        names(&d.join("out")),
+        ["campaign", "paper", "replay", "simulate"]
+    );
+}
+
+/// A second run into an `--out` that a run is writing is refused at once, naming the
+/// first, and the first's output is whole; no lock or staging directory is left.
+#[test]
+fn a_second_run_into_the_same_out_is_refused_while_the_first_writes() {
     let d = scratch("concurrent");
-    let a = spawn(&["simulate", "--t-end", "2"], &d);
-    let b = spawn(&["simulate", "--mode", "traditional", "--t-end", "1"], &d);
-    for c in [a, b] {
-        assert!(c.wait_with_output().unwrap().status.success());
+    let mut first = spawn(&["simulate", "--t-end", "40", "--out", "x"], &d);
+    wait_for(&mut first, "10 %");
+    let o = aftc(&["simulate", "--t-end", "1", "--out", "x"], &d);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let holder = format!("process {}", first.id());
+    assert!(
+        stderr(&o).contains("`x` is being written by another aftc") && stderr(&o).contains(&holder),
+        "{}",
+        stderr(&o)
+    );
+    signal(&first, "INT");
+    assert_eq!(first.wait().unwrap().code(), Some(130));
+    let s = json(&d.join("x/summary.json"));
+    assert_eq!(s["t_end"], 40.0);
+    assert_eq!(s["stop"]["reason"], "interrupted");
+    assert_eq!(names(&d), ["x"]);
+    // Once the first is done, the next run takes the lock.
+    let o = aftc(&["simulate", "--t-end", "1", "--out", "x"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(json(&d.join("x/summary.json"))["t_end"], 1.0);
+    assert_eq!(names(&d), ["x"]);
+}
+
+/// Sends `SIGname` to the child.
+fn signal(child: &Child, name: &str) {
+    let kill = Command::new("kill")
+        .args([format!("-{name}"), child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+}
+
+/// A reader that goes away (`aftc simulate 2>&1 | head -1`) panics nothing: a command
+/// whose output is files writes them whole and exits as it would have; `derive` and
+/// `verify`, whose output is stdout, exit 141.
+#[test]
+fn a_closed_pipe_leaves_whole_files_or_a_nonzero_exit_never_a_panic() {
+    let d = scratch("pipe");
+    let closed = |args: &[&str]| {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_aftc"))
+            .args(args)
+            .current_dir(&d)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Both readers gone before the command prints anything.
+        drop(child.stdout.take());
+        drop(child.stderr.take());
+        child.wait().unwrap().code()
+    };
+    assert_eq!(closed(&["simulate", "--t-end", "2"]), Some(0));
+    for f in [
+        "summary.json",
+        "trace.csv",
+        "envelope.csv",
+        "fig04.png",
+        "fig04.svg",
+    ] {
+        assert!(d.join("out/simulate").join(f).is_file(), "{f}");
     }
-    let s = json(&d.join("out/summary.json"));
-    let rows = std::fs::read_to_string(d.join("out/trace.csv"))
-        .unwrap()
-        .lines()
-        .count();
-    let files = names(&d.join("out"));
-    if s["mode"] == "traditional" {
-        assert_eq!(rows, 102);
-        assert!(!files.iter().any(|f| f.starts_with("fig04")), "{files:?}");
-    } else {
-        assert_eq!(rows, 202);
-        assert!(!files.iter().any(|f| f.starts_with("fig10")), "{files:?}");
-    }
-    assert_eq!(names(&d), ["out"]);
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
+    assert_eq!(trace.lines().count(), 202);
+    assert_eq!(
+        closed(&["campaign", "--runs", "2", "--t-end", "1"]),
+        Some(0)
+    );
+    assert!(d.join("out/campaign/campaign.json").is_file());
+    assert!(d.join("out/campaign/margins.png").is_file());
+    assert_eq!(names(&d.join("out")), ["campaign", "simulate"]);
+    assert_eq!(closed(&["derive"]), Some(141));
+    assert_eq!(closed(&["verify", "--claim", "44"]), Some(141));
+    // Through a shell, as a user types it: head's one line, then the run goes on.
+    let o = Command::new("bash")
+        .args([
+            "-c",
+            &format!(
+                "{} simulate --t-end 1 --out piped 2>&1 | head -1; echo \"status ${{PIPESTATUS[0]}}\"",
+                env!("CARGO_BIN_EXE_aftc")
+            ),
+        ])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.ends_with("status 0\n"), "{text}");
+    assert!(d.join("piped/fig04.png").is_file(), "{text}");
 }
 
 /// Reads the child's stderr until a line contains `text`.
@@ -334,28 +460,24 @@ fn wait_for(child: &mut Child, text: &str) -> String {
 #[test]
 fn sigint_writes_a_complete_partial_run_and_exits_130() {
     let d = scratch("sigint");
-    std::fs::create_dir(d.join("out")).unwrap();
-    std::fs::write(d.join("out/summary.json"), "{\"old\": true}").unwrap();
+    std::fs::create_dir_all(d.join("out/simulate")).unwrap();
+    std::fs::write(d.join("out/simulate/summary.json"), "{\"old\": true}").unwrap();
     let mut child = spawn(&["simulate", "--t-end", "40"], &d);
     let progress = wait_for(&mut child, "20 %");
     assert!(
         progress.contains("simulate [default]:  10 % (4 of 40 s"),
         "{progress}"
     );
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    signal(&child, "INT");
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(130));
-    let s = json(&d.join("out/summary.json"));
+    let s = json(&d.join("out/simulate/summary.json"));
     assert_eq!(s["stop"]["reason"], "interrupted");
     // The run stops at the time it had reached when the signal came: at the earliest the
     // instant whose progress line was read (8 s).
     let t = s["stop"]["t"].as_f64().unwrap();
     assert!((8.0..40.0).contains(&t), "{t}");
-    let trace = std::fs::read_to_string(d.join("out/trace.csv")).unwrap();
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
     let width = trace.lines().next().unwrap().split(',').count();
     assert!(trace.ends_with('\n'));
     assert!(
@@ -363,7 +485,7 @@ fn sigint_writes_a_complete_partial_run_and_exits_130() {
         "a row is cut"
     );
     assert!(trace.lines().count() > 800);
-    assert_eq!(names(&d), ["out"]);
+    assert_eq!(names(&d.join("out")), ["simulate"]);
 }
 
 /// Peak resident memory of a running process, in kB.
@@ -382,11 +504,7 @@ fn a_far_horizon_allocates_nothing_up_front() {
     let mut child = spawn(&["simulate", "--t-end", "1e9", "--dt", "1e-4"], &d);
     std::thread::sleep(std::time::Duration::from_millis(1500));
     let peak = peak_kb(child.id());
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    signal(&child, "INT");
     assert_eq!(child.wait().unwrap().code(), Some(130));
     assert!(peak < 200_000, "peak memory {peak} kB after 1.5 s");
 }
@@ -415,6 +533,22 @@ fn campaign_seeds_are_hex_strings_and_replay_takes_either_form() {
             stderr(&o)
         );
         replays.push(json(&d.join(out).join("replay.json")));
+        // What every `simulate` writes, of the replayed run.
+        let files = names(&d.join(out));
+        for f in [
+            "summary.json",
+            "trace.csv",
+            "envelope.csv",
+            "fig04.png",
+            "fig07.svg",
+        ] {
+            assert!(files.iter().any(|n| n == f), "{f} in {files:?}");
+        }
+        let s = json(&d.join(out).join("summary.json"));
+        assert_eq!(s["variant"]["label"], format!("replay {seed}"));
+        assert_eq!(s["t_end"], 3.0);
+        let kept = s["completed"].as_bool().unwrap() && s["all_bounds_kept"].as_bool().unwrap();
+        assert_eq!(Some(kept), c["runs"][1]["kept"].as_bool());
     }
     assert_eq!(replays[0], replays[1]);
     assert_eq!(replays[0]["result"]["seed"], seed.as_str());
@@ -469,11 +603,11 @@ fn an_interrupted_campaign_keeps_the_runs_it_finished() {
         &d,
     );
     wait_for(&mut child, "10 %");
-    let kill = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
+    // Two signals 50 ms apart (GNU `timeout -s INT` can deliver two within
+    // milliseconds) are one interrupt: the finished runs are written all the same.
+    signal(&child, "INT");
+    std::thread::sleep(std::time::Duration::from_millis(50));
+    signal(&child, "INT");
     assert_eq!(child.wait().unwrap().code(), Some(130));
     let c = json(&d.join("out/campaign/campaign.json"));
     assert_eq!(c["interrupted"], true);
@@ -485,6 +619,28 @@ fn an_interrupted_campaign_keeps_the_runs_it_finished() {
             .is_none_or(|s| !s.contains("interrupted"))
     }));
     assert!(d.join("out/campaign/margins.png").is_file());
+    assert_eq!(
+        names(&d.join("out")),
+        ["campaign"],
+        "no staging directory is left"
+    );
+}
+
+/// SIGTERM (a batch scheduler's) is an interrupt like SIGINT: a complete partial output,
+/// exit status 143.
+#[test]
+fn sigterm_writes_a_complete_partial_run_and_exits_143() {
+    let d = scratch("sigterm");
+    let mut child = spawn(&["simulate", "--t-end", "40"], &d);
+    wait_for(&mut child, "10 %");
+    signal(&child, "TERM");
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    let s = json(&d.join("out/simulate/summary.json"));
+    assert_eq!(s["stop"]["reason"], "interrupted");
+    assert!(d.join("out/simulate/fig04.png").is_file());
+    let trace = std::fs::read_to_string(d.join("out/simulate/trace.csv")).unwrap();
+    assert!(trace.lines().count() > 400 && trace.ends_with('\n'));
+    assert_eq!(names(&d.join("out")), ["simulate"]);
 }
 
 /// `--lanes` reaches the runs and is written down: a lane campaign says so in
@@ -534,7 +690,7 @@ fn a_run_in_lanes_says_where_the_scalar_kernel_stood_in() {
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
         let line = String::from_utf8_lossy(&o.stdout).into_owned() + &stderr(&o);
         assert_eq!(line.contains("on the scalar kernel"), fell_back, "{line}");
-        let s = json(&d.join("out/summary.json"));
+        let s = json(&d.join("out/simulate/summary.json"));
         let (f, r) = (
             &s["steps"]["scalar_fallbacks"],
             &s["steps"]["steps_retaken"],
@@ -542,4 +698,32 @@ fn a_run_in_lanes_says_where_the_scalar_kernel_stood_in() {
         assert_eq!(f.as_u64().unwrap() > 0, fell_back, "{f}");
         assert_eq!(r.as_u64().unwrap() > 0, fell_back, "{r}");
     }
+}
+
+/// A claim that misses its `expect` exits 4, apart from errors (1) and usage errors (2),
+/// and is marked in the table; the same claim meeting its expectation exits 0.
+#[test]
+fn a_claim_that_misses_its_expectation_exits_4() {
+    let d = scratch("unmet");
+    let spec = include_str!("../../aftc-core/specs/li2023.toml");
+    let at = spec.find("eq = \"44\"").unwrap();
+    let flipped = format!(
+        "{}{}",
+        &spec[..at],
+        spec[at..].replacen("expect = \"holds\"", "expect = \"fails\"", 1)
+    );
+    std::fs::write(d.join("flipped.toml"), flipped).unwrap();
+    let o = aftc(&["verify", "flipped.toml", "--claim", "44"], &d);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(4), "{out}{}", stderr(&o));
+    assert!(out.contains("certified (!)"), "{out}");
+    assert!(out.contains("0/1 claims meet their expectation"), "{out}");
+    assert!(
+        stderr(&o).contains("do not meet their `expect`"),
+        "{}",
+        stderr(&o)
+    );
+    let o = aftc(&["verify", "--claim", "44"], &d);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("1/1 claims meet their expectation"));
 }

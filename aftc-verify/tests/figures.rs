@@ -5,9 +5,9 @@
 
 use aftc_core::sim::Settings;
 use aftc_core::spec::{Spec, Study};
-use aftc_verify::report::figures::{Labelled, build};
+use aftc_verify::report::figures::{Labelled, build, reference_xy};
 use aftc_verify::report::plot::{Figure, PALETTE, Raster, raster};
-use aftc_verify::simulate::{Outcome, reference_xy, run_variants, variants};
+use aftc_verify::simulate::{Outcome, run_variants, variants};
 
 fn studies(spec: &Spec) -> Vec<(Study, Vec<Outcome>)> {
     let settings = Settings {
@@ -96,7 +96,10 @@ fn chattering_signals_are_drawn_to_the_extremes_of_every_step() {
     let outcomes = &all.iter().find(|(s, _)| s == &def.study).unwrap().1;
     let runs: Vec<Labelled<'_>> = outcomes.iter().map(Labelled::of).collect();
     let fig = build(def, &spec, Some(&reference), &runs);
-    for s in &fig.panels[0].series {
+    // One panel per robot (small multiples): every robot's line, panel by panel.
+    let lines: Vec<_> = fig.panels.iter().flat_map(|p| &p.series).collect();
+    assert_eq!(lines.len(), 4);
+    for s in lines {
         let robot: u32 = s.label.trim_start_matches("robot ").parse().unwrap();
         let top = s
             .finite_points()

@@ -1,14 +1,15 @@
 //! `aftc campaign` (and `campaign merge`) and `aftc simulate --replay`.
 
+use super::study::write_study;
 use super::{CampaignArgs, DrawArgs, End, MergeCmd, SimArgs, checks, say};
 use aftc_core::sim::{Interrupt, Settings, StopKind};
-use aftc_core::spec::Spec;
+use aftc_core::spec::{Spec, Study};
 use aftc_verify::campaign::{self, CampaignSettings, Report, RunResult, seed_text};
 use aftc_verify::diag::load_spec;
 use aftc_verify::outdir::Staged;
 use aftc_verify::progress::Progress;
 use aftc_verify::report::plot::{Colour, render, stacked_histogram};
-use aftc_verify::simulate::{check_mode, write_file};
+use aftc_verify::simulate::{Outcome, Ran, Set, Variant, check_mode, write_file};
 use std::path::Path;
 
 fn err(e: impl std::fmt::Display) -> miette::Report {
@@ -65,22 +66,51 @@ pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miet
     (s.check_ranges()
         .and_then(|()| check_mode(spec, s.mode.as_deref())))
     .unwrap_or_else(|e| checks::usage("simulate", e));
-    let out = Staged::new(&a.out).map_err(err)?;
+    let out = Staged::new(&a.out_dir()).map_err(err)?;
     let lowered = campaign::Lowered::new(spec).map_err(err)?;
     let d = campaign::draw_seed(&lowered, &s, seed).map_err(err)?;
     let settings = Settings {
         interrupt: stop.clone(),
         ..campaign::run_settings(spec, &s, true)
     };
+    let start = std::time::Instant::now();
     let run = campaign::run_draw(&lowered, s.mode.as_deref(), &settings, &d).map_err(err)?;
+    let variant = Variant {
+        label: format!("replay {}", seed_text::format(seed)),
+        sets: d
+            .sets
+            .iter()
+            .map(|(name, value)| Set {
+                name: name.clone(),
+                value: *value,
+            })
+            .collect(),
+        swept: None,
+    };
+    let ran = Ran {
+        spec,
+        engine: lowered.engine,
+        mode: s.mode.as_deref(),
+        variant: &variant,
+        settings: &settings,
+    };
     let r = campaign::summarise(0, seed, &run);
+    let outcome = Outcome::of(ran.report(&run, start.elapsed().as_secs_f64()), run);
     let json = serde_json::to_string_pretty(&serde_json::json!({ "result": &r, "draw": &d }))
         .map_err(err)?;
     write_file(&out.path().join("replay.json"), |w| {
         w.write_all(json.as_bytes())
     })
     .map_err(err)?;
-    write_file(&out.path().join("trace.csv"), |w| run.trace.write_csv(w)).map_err(err)?;
+    // What every `simulate` writes: trace, envelope, summary and the mode's figures.
+    let study = Study::Mode(s.mode.clone());
+    write_study(
+        spec,
+        &study,
+        std::slice::from_ref(&outcome),
+        out.path(),
+        out.path(),
+    )?;
     let verdict = if r.kept {
         "kept every constraint"
     } else {
@@ -97,7 +127,7 @@ pub fn replay_cmd(spec: &Spec, a: &SimArgs, seed: u64, stop: &Interrupt) -> miet
         say!("  stopped: {stop}");
     }
     say!("  wrote {}", out.commit().map_err(err)?.display());
-    Ok(match run.stop.map(|s| s.kind) {
+    Ok(match outcome.run.stop.map(|s| s.kind) {
         None => End::Completed,
         Some(StopKind::Interrupted) => End::Interrupted,
         Some(_) => End::Stopped,
@@ -145,8 +175,8 @@ pub fn campaign_cmd(a: &CampaignArgs, stop: &Interrupt) -> miette::Result<End> {
     task.finish();
     write_campaign(&report, staged.path())?;
     say!(
-        "  {} runs in {:.1} s wall",
-        report.runs.len(),
+        "  {} in {:.1} s wall",
+        runs_text(report.runs.len()),
         start.elapsed().as_secs_f64()
     );
     say!("  wrote {}", staged.commit().map_err(err)?.display());
@@ -187,8 +217,8 @@ fn margins_figure(r: &Report) -> aftc_verify::report::plot::Figure {
             notes.push(format!("{unmeasured} without a margin"));
         }
         match notes.is_empty() {
-            true => format!("{what} ({n} runs)"),
-            false => format!("{what} ({n} runs; {})", notes.join(", ")),
+            true => format!("{what} ({})", runs_text(n)),
+            false => format!("{what} ({}; {})", runs_text(n), notes.join(", ")),
         }
     };
     let (kept, failed) = (label(true, "kept every constraint"), label(false, "failed"));
@@ -203,14 +233,25 @@ fn margins_figure(r: &Report) -> aftc_verify::report::plot::Figure {
     )
 }
 
+/// How many of the runs with the smallest worst margins the terminal lists.
+const WORST_LISTED: usize = 5;
+
+/// `1 run`, `2 runs`.
+fn runs_text(n: usize) -> String {
+    match n {
+        1 => "1 run".into(),
+        n => format!("{n} runs"),
+    }
+}
+
 fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
     let json = serde_json::to_string_pretty(r).map_err(err)?;
     write_file(&out.join("campaign.json"), |w| w.write_all(json.as_bytes())).map_err(err)?;
     render(&margins_figure(r), &out.join("margins")).map_err(err)?;
     say!(
-        "{}: {} runs (shards {:?}){}, {:.1} % kept every constraint",
+        "{}: {} (shards {:?}){}, {:.1} % kept every constraint; the tightest first:",
         r.spec,
-        r.runs.len(),
+        runs_text(r.runs.len()),
         r.shards,
         if r.interrupted { ", INTERRUPTED" } else { "" },
         100.0 * r.kept_fraction()
@@ -220,7 +261,7 @@ fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
         let key = |x: &RunResult| x.worst_relative_margin.unwrap_or(f64::NEG_INFINITY);
         key(a).total_cmp(&key(b))
     });
-    for w in worst.iter().take(5) {
+    for w in worst.iter().take(WORST_LISTED) {
         let at = match w.worst_t {
             Some(t) if w.worst_relative_margin.is_some() => {
                 format!("{} at t = {t:.3} s", w.worst_at)
@@ -228,9 +269,10 @@ fn write_campaign(r: &Report, out: &Path) -> miette::Result<()> {
             _ => "no domain or bound measured".to_string(),
         };
         say!(
-            "  run {:>4} seed {}: worst margin {} ({at}){}",
+            "  run {:>4} seed {} {}: worst margin {} ({at}){}",
             w.index,
             seed_text::format(w.seed),
+            if w.kept { "kept  " } else { "FAILED" },
             margin_text(w.worst_relative_margin),
             w.stop
                 .as_ref()

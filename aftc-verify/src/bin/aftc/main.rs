@@ -3,6 +3,7 @@
 mod campaign;
 mod checks;
 mod study;
+mod term;
 mod verify;
 
 use aftc_core::sim::Interrupt;
@@ -10,22 +11,20 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// `println!` that ends quietly when stdout is closed (e.g. piped into `head`).
-macro_rules! say {
-    ($($t:tt)*) => {{
-        use std::io::Write;
-        if writeln!(std::io::stdout().lock(), $($t)*).is_err() {
-            std::process::exit(0);
-        }
-    }};
-}
-pub(crate) use say;
+pub(crate) use term::{note, say};
 
 const EXIT_CODES: &str = "\
-Exit status: 0 when every run completed (or the claims met their expectations), 1 on an \
-error, 2 on a usage error (a flag or value that does not apply), 3 when `simulate` stopped \
-at a broken constraint or a non-finite value, 130 when interrupted (SIGINT: the runs so far \
-are written as a complete partial output).";
+Exit status:
+  0    every run completed; `verify`: every claim met its `expect`
+  1    an error (a spec that does not load, an output that cannot be written)
+  2    a usage error (a flag or value that does not apply)
+  3    `simulate` stopped at a broken constraint or a non-finite value
+  4    `verify`: a claim misses its `expect` (marked (!) in the table)
+  130  interrupted by SIGINT (Ctrl-C); 143 by SIGTERM. What ran so far is written as a
+       complete partial output. A second signal within a second is the same interrupt;
+       a later one quits at once, writing nothing.
+  141  stdout closed before `derive` or `verify` printed all their output (a command
+       whose output is files writes them whole all the same).";
 
 #[derive(Parser)]
 #[command(
@@ -107,9 +106,10 @@ struct SimArgs {
     /// Run one variant per value, in parallel: `name=v1,v2,…` or `a+b=v1,v2,…`.
     #[arg(long, allow_negative_numbers = true)]
     sweep: Option<String>,
-    /// Output directory (replaced as a whole when the run is done).
-    #[arg(long, default_value = "out")]
-    out: PathBuf,
+    /// Output directory (replaced as a whole when the run is done) [default: out/simulate;
+    /// with --replay, out/replay].
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Evaluate the robots four at a time in SIMD lanes (faster; the `f64` path, one robot
     /// at a time, is the reference: see the README's Performance section).
     #[arg(long)]
@@ -119,6 +119,18 @@ struct SimArgs {
     replay: Option<u64>,
     #[command(flatten)]
     draw: DrawArgs,
+}
+
+impl SimArgs {
+    /// `--out`, or the default of a run (`out/simulate`) or a replay (`out/replay`): each
+    /// command has a folder of its own beside the others', so none replaces another's.
+    fn out_dir(&self) -> PathBuf {
+        let default = match self.replay {
+            Some(_) => "out/replay",
+            None => "out/simulate",
+        };
+        self.out.clone().unwrap_or_else(|| default.into())
+    }
 }
 
 /// How a campaign draws its runs (also used by `simulate --replay`).
@@ -195,8 +207,12 @@ enum End {
     Completed,
     /// A simulation stopped at a broken constraint or a non-finite value.
     Stopped,
-    /// SIGINT: the work done so far was written.
+    /// `verify`: a claim misses its expectation.
+    Unmet,
+    /// SIGINT or SIGTERM: the work done so far was written.
     Interrupted,
+    /// Stdout closed before the output (of `derive`, `verify`) was printed whole.
+    Unread,
 }
 
 impl End {
@@ -204,24 +220,10 @@ impl End {
         ExitCode::from(match self {
             End::Completed => 0,
             End::Stopped => 3,
-            End::Interrupted => 130,
+            End::Unmet => 4,
+            End::Interrupted => term::interrupted_status(),
+            End::Unread => 141,
         })
-    }
-}
-
-/// On the first SIGINT raises `stop` (the runs end at their next step and write what they
-/// have); on the second exits at once.
-fn handle_sigint(stop: &Interrupt) {
-    let stop = stop.clone();
-    let handler = move || {
-        if stop.is_raised() {
-            std::process::exit(130);
-        }
-        stop.raise();
-        eprintln!("interrupted: writing what was computed (press Ctrl-C again to quit at once)");
-    };
-    if let Err(e) = ctrlc::set_handler(handler) {
-        eprintln!("warning: SIGINT will not write a partial output: {e}");
     }
 }
 
@@ -235,7 +237,7 @@ fn derive_cmd(spec: Option<&std::path::Path>, function: Option<&str>) -> miette:
         checks::usage("derive", e);
     }
     say!("{}", code.map_err(|e| miette::miette!("{e}"))?.trim_end());
-    Ok(End::Completed)
+    Ok(term::end_of_printed(End::Completed))
 }
 
 /// An error when this CPU lacks an instruction set the build was compiled for (x86-64
@@ -258,12 +260,12 @@ fn unsupported_cpu() -> Option<String> {
 
 fn main() -> ExitCode {
     if let Some(e) = unsupported_cpu() {
-        eprintln!("error: {e}");
+        note!("error: {e}");
         return ExitCode::FAILURE;
     }
     let stop = Interrupt::default();
     let cli = Cli::parse();
-    handle_sigint(&stop);
+    term::handle_signals(&stop);
     let end = match cli.cmd {
         Cmd::Derive { spec, function } => derive_cmd(spec.as_deref(), function.as_deref()),
         Cmd::Simulate(a) => study::simulate_cmd(&a, &stop),
@@ -274,7 +276,7 @@ fn main() -> ExitCode {
     match end {
         Ok(end) => end.code(),
         Err(report) => {
-            eprintln!("{report:?}");
+            note!("{report:?}");
             ExitCode::FAILURE
         }
     }

@@ -1,15 +1,17 @@
 //! `aftc simulate` and `aftc paper`: run studies, write their outputs and figures into a
 //! fresh directory, and put it in place of `--out` when done.
 
-use super::{End, Method, SimArgs, checks, say};
+use super::{End, Method, SimArgs, checks, note, say};
 use aftc_core::sim::{Integrator, Interrupt, Settings};
 use aftc_core::spec::{Spec, Study};
 use aftc_verify::diag::load_spec;
+use aftc_verify::models::Engine;
 use aftc_verify::outdir::Staged;
 use aftc_verify::progress::Progress;
+use aftc_verify::report::figures::render_figures;
 use aftc_verify::simulate::{
-    Outcome, Variant, check_mode, constraint_lines, outcome_dir, render_figures, run_variants,
-    study_of, variants, write_outcome,
+    Outcome, Variant, check_mode, constraint_lines, outcome_dir, run_variants, study_of, variants,
+    write_outcome,
 };
 use rayon::prelude::*;
 use std::path::Path;
@@ -79,7 +81,7 @@ fn run_study(
 
 /// Writes each outcome of a study into `dir` (a subdirectory per variant when there are
 /// several) while the study's figures render into `figs`; prints each constraint report.
-fn write_study(
+pub fn write_study(
     spec: &Spec,
     study: &Study,
     outcomes: &[Outcome],
@@ -112,10 +114,18 @@ fn write_study(
             |s| format!("STOPPED at {}", s.message),
         );
         say!(
-            "{} [{}] on {:?}: {end} ({:.2} s wall, {} steps{})",
+            "{} [{}] on {}, {}: {end} ({:.2} s wall, {} steps{})",
             r.spec.name,
             r.variant.label,
-            r.engine,
+            match r.engine {
+                Engine::Generated => "generated code",
+                Engine::Interpreted => "the interpreter",
+            },
+            if r.lanes {
+                "robots in SIMD lanes (--lanes)"
+            } else {
+                "robots one by one in f64"
+            },
             r.wall_seconds,
             r.steps.accepted,
             fallback_note(&r.steps)
@@ -125,7 +135,7 @@ fn write_study(
         }
     }
     for (id, n) in &figures.non_finite {
-        eprintln!("warning: figure {id}: {n} non-finite samples not drawn");
+        note!("warning: figure {id}: {n} non-finite samples not drawn");
     }
     let pngs: Vec<String> = figures
         .files
@@ -165,7 +175,7 @@ pub fn simulate_cmd(a: &SimArgs, stop: &Interrupt) -> miette::Result<End> {
     check_mode(&spec, a.mode.as_deref()).unwrap_or_else(|e| checks::usage("simulate", e));
     let (mode, vs) =
         variants(&spec, &study, &a.sets).unwrap_or_else(|e| checks::usage("simulate", e));
-    let out = Staged::new(&a.out).map_err(err)?;
+    let out = Staged::new(&a.out_dir()).map_err(err)?;
     let outcomes = run_study(&spec, mode.as_deref(), &vs, &st, out.path())?;
     write_study(&spec, &study, &outcomes, out.path(), out.path())?;
     let dest = out.commit().map_err(err)?;
