@@ -17,6 +17,10 @@ use aftc_core::expr::{Builtin, Callee, Graph, Id, Node, Sym};
 use num_traits::One;
 use std::cmp::Ordering;
 
+/// The deepest nesting of products, quotients and even powers split by a definedness
+/// condition's sign.
+const MAX_SIGN_DEPTH: usize = 2;
+
 /// The most coefficients of a Bernstein patch (the product of the degrees plus one).
 const MAX_BERNSTEIN: usize = 4096;
 
@@ -199,27 +203,60 @@ impl Run<'_> {
 
     /// One condition, by the same provers as the margin (`g != 0`: `g > 0` or `−g > 0`).
     fn condition(&mut self, p: &mut Problem, o: &Obligation) -> Result<(), NotCertified> {
-        let neg = p.graph.neg(o.g);
-        let tries: Vec<(Id, bool)> = match o.need {
-            Need::Positive => vec![(o.g, true)],
-            Need::Nonnegative => vec![(o.g, false)],
-            Need::Nonzero => vec![(o.g, true), (neg, true)],
-        };
+        let strict = o.need != Need::Nonnegative;
         let mut reasons = Vec::new();
-        for (g, strict) in tries {
-            let mut sub = Run {
-                s: self.s,
-                strict,
-                out: Certified::default(),
-                zero_margin: false,
-            };
-            match sub.margin(p, g) {
-                Ok(()) if sub.out.uncovered.is_empty() => return Ok(()),
-                Ok(()) => reasons.push("proven only away from an excluded end".to_string()),
-                Err(e) => reasons.push(e.reason),
+        if o.need == Need::Nonzero {
+            let neg = p.graph.neg(o.g);
+            for g in [o.g, neg] {
+                match self.signed(p, g, strict, 0) {
+                    Ok(()) => return Ok(()),
+                    Err(r) => reasons.push(r),
+                }
+            }
+            return Err(fail(reasons.join("; or ")));
+        }
+        self.signed(p, o.g, strict, 0).map_err(fail)
+    }
+
+    /// `g > 0` (`>= 0` unless `strict`) on the whole domain: for a quotient or product, both
+    /// factors of one sign, and for an even power `X^(2k) > 0`, `X ≠ 0` (tried first, each
+    /// piece smaller); else as a margin.
+    fn signed(&mut self, p: &mut Problem, g: Id, strict: bool, depth: usize) -> Result<(), String> {
+        let pieces = match *p.graph.node(g) {
+            Node::Div(a, b) | Node::Mul(a, b) if depth < MAX_SIGN_DEPTH => Some((a, b)),
+            _ => None,
+        };
+        if let Some((a, b)) = pieces {
+            let (na, nb) = (p.graph.neg(a), p.graph.neg(b));
+            for (x, y) in [(a, b), (na, nb)] {
+                let x_ok = self.signed(p, x, strict, depth + 1).is_ok();
+                if x_ok && self.signed(p, y, strict, depth + 1).is_ok() {
+                    return Ok(());
+                }
             }
         }
-        Err(fail(reasons.join("; or ")))
+        if let Node::Pow(x, k) = *p.graph.node(g) {
+            let even = p.graph.as_int(k).is_some_and(|k| k > 0 && k % 2 == 0);
+            if even && strict && depth < MAX_SIGN_DEPTH {
+                let nx = p.graph.neg(x);
+                for x in [x, nx] {
+                    if self.signed(p, x, true, depth + 1).is_ok() {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+        let mut sub = Run {
+            s: self.s,
+            strict,
+            out: Certified::default(),
+            zero_margin: false,
+        };
+        match sub.margin(p, g) {
+            Ok(()) if sub.out.uncovered.is_empty() => Ok(()),
+            Ok(()) => Err("proven only away from an excluded end".to_string()),
+            Err(e) => Err(e.reason),
+        }
     }
 
     /// Proves the margin of `q`, the claim's generalization, which implies the claim (tried

@@ -67,12 +67,18 @@ fn collect(g: &mut Graph, id: Id, seen: &mut HashSet<Id>, out: &mut Vec<Obligati
     }
     let node = g.node(id).clone();
     let mut need = |g: &mut Graph, e: Id, need: Need| {
-        if !g.is_constant(e) || !satisfied_constant(g, e, need) {
-            out.push(Obligation {
-                g: e,
-                need,
-                source: g.print(id),
-            });
+        let parts = match need {
+            Need::Nonzero => nonzero_factors(g, e),
+            _ => vec![e],
+        };
+        for e in parts {
+            if !g.is_constant(e) || !satisfied_constant(g, e, need) {
+                out.push(Obligation {
+                    g: e,
+                    need,
+                    source: g.print(id),
+                });
+            }
         }
     };
     match node {
@@ -112,6 +118,21 @@ fn collect(g: &mut Graph, id: Id, seen: &mut HashSet<Id>, out: &mut Vec<Obligati
             _ => {}
         },
         _ => {}
+    }
+}
+
+/// The factors whose being nonzero makes `e` nonzero: `A·B ≠ 0` is `A ≠ 0` and `B ≠ 0`,
+/// `A^k ≠ 0` (`k > 0` an integer) and `−A ≠ 0` are `A ≠ 0`.
+fn nonzero_factors(g: &Graph, e: Id) -> Vec<Id> {
+    match *g.node(e) {
+        Node::Mul(a, b) => {
+            let mut out = nonzero_factors(g, a);
+            out.extend(nonzero_factors(g, b));
+            out
+        }
+        Node::Pow(a, k) if g.as_int(k).is_some_and(|k| k > 0) => nonzero_factors(g, a),
+        Node::Neg(a) => nonzero_factors(g, a),
+        _ => vec![e],
     }
 }
 
