@@ -478,6 +478,10 @@ const MAX_CORNERS: usize = 256;
 /// inside its side (where factors of margins vanish and a margin may touch zero: a strict
 /// claim that holds everywhere else fails there).
 pub fn exact_corner(p: &mut Problem) -> Option<Counterexample> {
+    let n = p.domain.vars.len();
+    if n >= usize::BITS as usize || (1usize << n) > MAX_CORNERS {
+        return None;
+    }
     let mut left = MAX_CORNERS;
     exact_points(p, &mut HashMap::new(), &mut Vec::new(), &mut left)
 }
