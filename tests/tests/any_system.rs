@@ -245,6 +245,130 @@ fn exports_are_checked_only_where_a_robot_follows_a_robot() {
     assert_eq!(e.field, "plant", "{e}");
 }
 
+/// A chain of kinematic followers (1 follows the reference, 2 follows 1) whose plant is
+/// driven by the controller's outputs, as a paper writes it: a follower exports its
+/// commanded speed `u` (an output), and the output uses another output (`u_ff`).
+const CHAIN: &str = r#"
+[meta]
+name = "chain"
+
+[formation]
+followers = [1, 2]
+follows = { 1 = 0, 2 = 1 }
+
+[params]
+k = 2.0
+gap = 1.0
+x0 = [-0.5, -3.0]
+
+[reference]
+x = "sin(t)"
+u = "cos(t)"
+
+[plant.leader]
+x_j = "x"
+u_j = "u"
+
+[plant.states]
+x = { init = "x0", rate = "u" }
+
+[controller]
+measures = ["x", "x_j", "u_j"]
+
+[controller.signals]
+e = "x_j - gap - x"
+lead_u = "u_j"
+
+[controller.outputs]
+u = "u_ff + k*e"
+u_ff = "u_j"
+"#;
+
+#[test]
+fn a_follower_exports_its_commanded_speed_to_its_own_follower() {
+    let spec = load(CHAIN);
+    let outputs: Vec<&str> = spec
+        .controller
+        .outputs
+        .iter()
+        .map(|d| d.name.as_str())
+        .collect();
+    assert_eq!(outputs, ["u_ff", "u"], "outputs in dependency order");
+    let model = Interp::new(Program::new(&spec).unwrap());
+    let params = spec.param_table(None, &[]).unwrap();
+    let settings = Settings {
+        t_end: 5.0,
+        trace: vec!["x".into(), "u".into(), "lead_u".into(), "e".into()],
+        ..Settings::from_spec(&spec)
+    };
+    let run = simulate(&spec, &model, &params.values, &settings, &mut |_| {}).unwrap();
+    assert!(run.stop.is_none(), "{:?}", run.stop);
+    let col = |c: &str| run.trace.column(c).unwrap();
+    // Robot 2 reads robot 1's commanded speed, not a state or signal of its plant.
+    assert_eq!(col("lead_u_2"), col("u_1"));
+    // ė = −k e for both: each keeps its gap to its leader.
+    let (t, e1, e2) = (col("t"), col("e_1"), col("e_2"));
+    let last = t.len() - 1;
+    let decay = (-2.0 * t[last]).exp();
+    assert!((e1[last] - e1[0] * decay).abs() < 1e-6, "{} {}", e1[0], e1[last]);
+    assert!((e2[last]).abs() < 1e-2, "e_2 = {}", e2[last]);
+}
+
+#[test]
+fn outputs_that_use_each_other_in_a_cycle_are_located() {
+    let text = CHAIN.replace("u_ff = \"u_j\"", "u_ff = \"u - k*e\"");
+    let e = error(&text);
+    assert_at(
+        &text,
+        &e,
+        "controller.outputs.u",
+        "outputs depend on each other in a cycle: u → u_ff → u",
+        "u",
+    );
+}
+
+#[test]
+fn a_formula_that_may_not_use_a_name_says_which_rule_keeps_it_out() {
+    let cases = [
+        (
+            CHAIN.replace("lead_u = \"u_j\"", "lead_u = \"rho\""),
+            "[faults.channels]\nrho = { healthy = \"1\" }\n",
+            "controller.signals.lead_u",
+            "`rho` is a fault channel, which the controller cannot use: the faults are unknown to the controller",
+            "rho",
+        ),
+        (
+            CHAIN.replace("measures = [\"x\", \"x_j\", \"u_j\"]", "measures = [\"x_j\", \"u_j\"]"),
+            "",
+            "controller.signals.e",
+            "`x` is a plant state, which the controller cannot use: it sees the plant only through what it measures (`u_j`, `x_j`); add `x` to `controller.measures`",
+            "x",
+        ),
+        (
+            CHAIN.replace("rate = \"u\"", "rate = \"e\""),
+            "",
+            "plant.states.x.rate",
+            "`e` is a controller signal, which the plant cannot use: the plant sees the controller only through its outputs",
+            "e",
+        ),
+    ];
+    for (text, extra, field, says, at) in cases {
+        let text = format!("{text}{extra}");
+        let e = error(&text);
+        assert_at(&text, &e, field, says, at);
+    }
+}
+
+#[test]
+fn an_export_that_is_nothing_a_robot_has_names_what_it_may_be() {
+    let text = CHAIN.replace("u_j = \"u\"", "u_j = \"w\"").replace("u = \"cos(t)\"", "u = \"cos(t)\"\nw = \"1\"");
+    let e = error(&text);
+    assert!(
+        e.message.contains("the plant has no state or signal `w` and the controller no output `w`"),
+        "{e}"
+    );
+}
+
 #[test]
 fn a_cycle_of_reference_entries_is_located_at_its_first_entry() {
     let text = SINGLE.replace(

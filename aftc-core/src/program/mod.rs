@@ -309,6 +309,14 @@ impl Program {
         h
     }
 
+    /// The index of the value of signal `name` in block `b`: its [`Role::Signal`] output,
+    /// or its [`Role::Export`] for a signal the plant exports (which is listed once).
+    #[must_use]
+    pub fn signal_index(&self, b: Block, name: &str) -> Option<usize> {
+        self.output_index(b, name, Role::Signal)
+            .or_else(|| self.output_index(b, name, Role::Export))
+    }
+
     /// The index of output `name` with `role` in block `b`.
     #[must_use]
     pub fn output_index(&self, b: Block, name: &str, role: Role) -> Option<usize> {
@@ -466,13 +474,19 @@ fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
                 .iter()
                 .map(|s| out(&s.def, Role::Rate))
                 .collect();
+            // A robot exports plant states and signals, and the controller's outputs (a
+            // kinematic follower's commanded speeds), which the plant block takes in.
+            let output = |s: Sym| ctrl.outputs.iter().find(|d| d.sym == s);
             let exported: Vec<&Def> = spec
                 .exports
                 .iter()
-                .filter_map(|e| spec.graph.lookup(e).and_then(plant_named))
+                .filter_map(|e| spec.graph.lookup(e).and_then(|s| plant_named(s).or(output(s))))
                 .collect();
-            o.extend(exported.into_iter().map(|d| named(g, d, Role::Export)));
-            o.extend(plant.signals.iter().map(|d| named(g, d, Role::Signal)));
+            o.extend(exported.iter().map(|d| named(g, d, Role::Export)));
+            // An exported signal is an output once (its export), so that the block's
+            // fields are distinct.
+            let signals = plant.signals.iter().filter(|d| !spec.exports.contains(&d.name));
+            o.extend(signals.map(|d| named(g, d, Role::Signal)));
             o.extend(bound_outputs(&plant.signals));
             // Measured signals come in from the measure block instead of being recomputed.
             let measured: Vec<Sym> = spec

@@ -110,7 +110,7 @@ fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
         .enumerate()
         .filter(|(_, o)| o.role == lo)
         .filter_map(|(k, o)| {
-            let value = p.output_index(b, &o.name, Role::Signal)?;
+            let value = p.signal_index(b, &o.name)?;
             let up = p.output_index(b, &o.name, hi)?;
             Some(Check {
                 name: o.name.clone(),

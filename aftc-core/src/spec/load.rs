@@ -75,7 +75,14 @@ const PLANT_KINDS: &[Kind] = &[
 /// Kinds the reference's formulas may use (besides other reference entries).
 const REF_KINDS: &[Kind] = &[Kind::Time, Kind::Param];
 /// Kinds the controller's formulas may use (plus what it measures).
-const CTRL_KINDS: &[Kind] = &[Kind::Time, Kind::Param, Kind::CtrlState, Kind::CtrlSignal];
+/// Outputs may use other outputs (sorted with the signals; a cycle is an error).
+const CTRL_KINDS: &[Kind] = &[
+    Kind::Time,
+    Kind::Param,
+    Kind::CtrlState,
+    Kind::CtrlSignal,
+    Kind::Output,
+];
 
 pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
     let table = toml::de::DeTable::parse(&source.text).map_err(|e| {
@@ -355,9 +362,9 @@ fn check_exports(cx: &Cx<'_>, plant: &Field<'_>, exports: &[String]) -> Result<(
             .ns
             .names
             .get(e)
-            .is_some_and(|n| matches!(n.kind, Kind::PlantState | Kind::PlantSignal));
+            .is_some_and(|n| matches!(n.kind, Kind::PlantState | Kind::PlantSignal | Kind::Output));
         if !ok {
-            return Err(plant.error(format!("followers export `{e}` to their own followers (see `plant.leader`), but the plant has no state or signal `{e}`")));
+            return Err(plant.error(format!("followers export `{e}` to their own followers (see `plant.leader`), but the plant has no state or signal `{e}` and the controller no output `{e}`")));
         }
     }
     Ok(())

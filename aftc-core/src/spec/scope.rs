@@ -97,26 +97,37 @@ pub struct View<'a> {
 }
 
 impl View<'_> {
+    /// Why this formula may not use `name`, of kind `n.kind`: the rule that keeps it out.
     fn refuse(&self, name: &str, n: &Name) -> String {
         let base = format!(
             "`{name}` is {}, which {} cannot use",
             n.kind.describe(),
             self.context
         );
-        match (n.kind, self.measured) {
-            (Kind::PlantParam, Some(_)) => {
-                format!("{base}: the plant's parameters are unknown to the controller")
+        let controller = self.measured.is_some();
+        let why = match n.kind {
+            Kind::PlantParam if controller => {
+                "the plant's parameters are unknown to the controller".to_string()
             }
-            (_, Some(m)) => {
-                let mut list: Vec<&str> = m.iter().map(String::as_str).collect();
+            Kind::FaultChannel if controller => {
+                "the faults are unknown to the controller (it sees only their effect on what it measures)"
+                    .to_string()
+            }
+            Kind::PlantState | Kind::PlantSignal | Kind::LeaderInput if controller => {
+                let mut list: Vec<&str> =
+                    self.measured.into_iter().flatten().map(String::as_str).collect();
                 list.sort_unstable();
                 format!(
-                    "{base}: it sees the plant only through what it measures (`{}`)",
+                    "it sees the plant only through what it measures (`{}`); add `{name}` to `controller.measures`",
                     list.join("`, `")
                 )
             }
-            _ => base,
-        }
+            Kind::CtrlState | Kind::CtrlSignal if self.allowed.contains(&Kind::PlantState) => {
+                "the plant sees the controller only through its outputs".to_string()
+            }
+            _ => return base,
+        };
+        format!("{base}: {why}")
     }
 }
 

@@ -211,13 +211,31 @@ pub fn dependency_order(src: &Source, items: &[Item]) -> Result<Vec<usize>, Spec
                 first.key_span.clone(),
                 &first.path,
                 format!(
-                    "signals depend on each other in a cycle: {}",
+                    "{} depend on each other in a cycle: {}",
+                    what(cycle.iter().map(|&i| items[i].kind)),
                     names.join(" → ")
                 ),
             )
         })?;
     }
     Ok(order)
+}
+
+/// What a cycle is made of: "signals", "outputs" or "signals and outputs".
+fn what(kinds: impl Iterator<Item = Kind>) -> &'static str {
+    let (mut out, mut sig) = (false, false);
+    for k in kinds {
+        if k == Kind::Output {
+            out = true;
+        } else {
+            sig = true;
+        }
+    }
+    match (sig, out) {
+        (true, true) => "signals and outputs",
+        (false, true) => "outputs",
+        _ => "signals",
+    }
 }
 
 fn visit(
