@@ -103,8 +103,9 @@ fn expand_certify(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> 
     let file = LitStr::new(&lit.value(), Span::call_site());
     let mut taken = Vec::new();
     let tests = spec.claims.iter().enumerate().map(|(k, c)| {
-        let name = test_name(&c.eq, k, &mut taken);
-        let doc = format!(" ({}) {}: `{}`", c.eq, c.name, c.text);
+        let eq = c.eq.as_deref().unwrap_or("");
+        let name = test_name(eq, k, &mut taken);
+        let doc = format!(" ({eq}) {}: `{}`", c.name, c.text);
         quote::quote! {
             #[doc = #doc]
             #[test]

@@ -20,7 +20,7 @@ fn verify(c: &mut Criterion) {
     });
     for (k, claim) in spec.claims.iter().enumerate() {
         let id = BenchmarkId::new(
-            format!("({})", claim.eq),
+            format!("({})", claim.eq.as_deref().unwrap_or("")),
             format!("{k}_{}", claim.name.replace(' ', "_")),
         );
         group.bench_function(id, |b| b.iter(|| verify_claim(&spec, k, &s)));

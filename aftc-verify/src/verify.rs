@@ -131,7 +131,7 @@ fn report(
     let g = &spec.graph;
     ClaimReport {
         index,
-        eq: claim.eq.clone(),
+        eq: claim.eq.clone().unwrap_or_default(),
         name: claim.name.clone(),
         statement: claim.text.clone(),
         derived: instance.derived.filter(|d| *d != claim.text),
@@ -210,7 +210,7 @@ pub fn selects(c: &Claim, f: &str) -> bool {
     let name = c.name.to_lowercase();
     match f.strip_prefix('=') {
         Some(exact) => name == exact.trim().to_lowercase(),
-        None => c.eq == f || name.contains(&f.to_lowercase()),
+        None => c.eq.as_deref() == Some(f) || name.contains(&f.to_lowercase()),
     }
 }
 
@@ -230,7 +230,11 @@ pub fn verify_spec(
             filter.is_none_or(|f| selects(c, f))
         })
         .collect();
-    let label = |i: usize| format!("({}) {}", spec.claims[i].eq, spec.claims[i].name);
+    let label = |i: usize| {
+        let c = &spec.claims[i];
+        c.eq.as_ref()
+            .map_or_else(|| c.name.clone(), |eq| format!("({eq}) {}", c.name))
+    };
     let per_claim: Vec<Option<Vec<ClaimReport>>> = chosen
         .par_iter()
         .map(|&i| {
@@ -321,7 +325,8 @@ pub fn check_claim(spec_text: &str, file: &str, index: usize) -> Result<String, 
         let c = &spec.claims[index];
         return Err(format!(
             "claim ({}) {}: no instance was verified ({file} gives it no parameter values)",
-            c.eq, c.name
+            c.eq.as_deref().unwrap_or(""),
+            c.name
         ));
     }
     let mut out = String::new();
@@ -447,7 +452,7 @@ impl ClaimReport {
         };
         let mut out = format!(
             "{:<12} {:<NAME_WIDTH$} {:<20} {:<22} {:>8.1}  {}",
-            format!("({})", self.eq),
+            self.eq_label(),
             names[0],
             format!("{}{mark}", self.verdict.status.name()),
             trunc(&self.method, 22),
@@ -458,6 +463,15 @@ impl ClaimReport {
             let _ = write!(out, "\n{:<12} {more}", "");
         }
         out
+    }
+
+    /// `(eq)`, or nothing for a claim without an equation number.
+    fn eq_label(&self) -> String {
+        if self.eq.is_empty() {
+            String::new()
+        } else {
+            format!("({})", self.eq)
+        }
     }
 
     /// ` [followers 1, 3]` when the instance uses the parameters of some followers only.
@@ -497,8 +511,11 @@ impl ClaimReport {
     pub fn details(&self) -> String {
         let v = &self.verdict;
         let mut out = format!(
-            "({}) {}{}: {}\n  statement: {}\n  domain: {}\n",
-            self.eq,
+            "{}{}{}: {}\n  statement: {}\n  domain: {}\n",
+            match self.eq_label().as_str() {
+                "" => String::new(),
+                l => format!("{l} "),
+            },
             self.name,
             self.followers_text(),
             v.status.name(),

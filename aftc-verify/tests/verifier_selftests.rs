@@ -315,7 +315,7 @@ fn a_claim_filter_selects_by_number_part_or_whole_name() {
         sp.claims
             .iter()
             .filter(|c| selects(c, f))
-            .map(|c| c.eq.as_str())
+            .filter_map(|c| c.eq.as_deref())
             .collect()
     };
     assert_eq!(chosen("kbar1 +"), ["44", "44b"]);
@@ -544,4 +544,104 @@ fn a_cyclic_with_is_refused() {
     }
     let why = reason(r#"{ u = "e", e = "x + 1" }"#);
     assert!(!why.contains("does not end"), "{why}");
+}
+
+/// A plant `ẋ = u − (3x − 1)²` whose law `u = s`, `s = eps2 − eps`, is `eps` while the
+/// parameter `eps2 = 2 eps` follows `eps`; with `claims`.
+fn with_spec(claims: &str) -> Spec {
+    let text = format!(
+        r#"
+[meta]
+name = "fixed"
+
+[params]
+eps = 1.0
+eps2 = "2*eps"
+
+[plant.states]
+x = {{ init = "0.5", rate = "u - (3*x - 1)^2" }}
+
+[controller]
+measures = ["x"]
+
+[controller.signals]
+s = "eps2 - eps"
+
+[controller.outputs]
+u = "s"
+{claims}"#
+    );
+    Spec::parse(&text, "fixed.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `with` on a parameter reaches every place the parameter occurs: the law `u`, through
+/// the signal `s` and the parameter `eps2` defined from it, hence the plant's rate that
+/// `dot(x)` reads, and the claim's sides. With the spec's `eps = 1`, `ẋ <= −1` is false at
+/// `x = 1/3`; with `eps = −1` substituted everywhere it holds (`u = −1`). A `with` that
+/// left the spec's value in the law (`u = 1`), or missed `eps2` (`u = 3`), falsifies it.
+#[test]
+fn with_on_a_parameter_reaches_the_laws_the_rates_and_other_parameters() {
+    let with = "with = { eps = \"-1\" }\n";
+    let cases = [
+        ("dot(x)", "-1", with, Status::Certified),
+        ("dot(x)", "-1", "", Status::Falsified),
+        ("dot(x)", "-1.5", with, Status::Falsified),
+        ("dot(x) - eps", "0", with, Status::Certified),
+        ("u", "-1", with, Status::Certified),
+        ("-1", "u", with, Status::Certified),
+    ];
+    for (lhs, rhs, with, want) in cases {
+        let claim = format!(
+            "[[claims]]\neq = \"w\"\nlhs = \"{lhs}\"\nrhs = \"{rhs}\"\n{with}domain = {{ x = \"[0, 1]\" }}\n"
+        );
+        let sp = with_spec(&claim);
+        let r = verify_claim(&sp, 0, &Settings::default());
+        assert_eq!(r[0].verdict.status, want, "{claim}{}", r[0].details());
+    }
+}
+
+/// `rel = "="` claims an identity: certified when both `<=` and `>=` are, falsified (with a
+/// point that breaks it) where either half fails. `eq` may be left out, and a one-point
+/// domain `[a, a]` fixes its variable at `a` exactly, where no f64 interval holds `0.3`.
+#[test]
+fn identities_one_point_domains_and_claims_without_eq() {
+    let claim = |lhs: &str, rhs: &str, domain: &str| {
+        format!("[[claims]]\nlhs = \"{lhs}\"\nrel = \"=\"\nrhs = \"{rhs}\"\ndomain = {domain}\n")
+    };
+    let cases = [
+        (
+            "(x + 1)^2",
+            "x^2 + 2*x + 1",
+            "{ x = \"[-3, 3]\" }",
+            Status::Certified,
+        ),
+        (
+            "(x + 1)^2",
+            "x^2 + 2*x",
+            "{ x = \"[-3, 3]\" }",
+            Status::Falsified,
+        ),
+        ("k*x", "2*x", "{ x = \"[-3, 3]\" }", Status::Certified),
+        (
+            "x*a",
+            "x*3/10",
+            "{ x = \"[-3, 3]\", a = \"[0.3, 0.3]\" }",
+            Status::Certified,
+        ),
+        (
+            "x*a",
+            "x*0.3000001",
+            "{ x = \"[-3, 3]\", a = \"[0.3, 0.3]\" }",
+            Status::Falsified,
+        ),
+    ];
+    for (lhs, rhs, domain, want) in cases {
+        let text = claim(lhs, rhs, domain);
+        let (sp, r) = report(&text);
+        assert_eq!(r.verdict.status, want, "{text}{}", r.details());
+        assert_eq!(sp.claims[0].eq, None);
+        if want == Status::Falsified {
+            assert_breaks(&sp, &r);
+        }
+    }
 }

@@ -69,7 +69,8 @@ pub enum AstKind {
     },
 }
 
-/// A comparison in a condition (`a < b`).
+/// A comparison in a condition (`a < b`), or a claim's identity (`a = b`; conditions are
+/// inequalities only).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Rel {
     /// `<`
@@ -80,6 +81,8 @@ pub enum Rel {
     Gt,
     /// `>=`
     Ge,
+    /// `=`: both `<=` and `>=`.
+    Eq,
 }
 
 impl Rel {
@@ -91,6 +94,7 @@ impl Rel {
             Rel::Le => a <= b,
             Rel::Gt => a > b,
             Rel::Ge => a >= b,
+            Rel::Eq => a == b,
         }
     }
 
@@ -102,6 +106,7 @@ impl Rel {
             Rel::Le => "<=",
             Rel::Gt => ">",
             Rel::Ge => ">=",
+            Rel::Eq => "=",
         }
     }
 }

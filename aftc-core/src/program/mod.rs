@@ -480,12 +480,19 @@ fn block_parts(spec: &Spec, g: &mut Graph, b: Block) -> Parts {
             let exported: Vec<&Def> = spec
                 .exports
                 .iter()
-                .filter_map(|e| spec.graph.lookup(e).and_then(|s| plant_named(s).or(output(s))))
+                .filter_map(|e| {
+                    spec.graph
+                        .lookup(e)
+                        .and_then(|s| plant_named(s).or(output(s)))
+                })
                 .collect();
             o.extend(exported.iter().map(|d| named(g, d, Role::Export)));
             // An exported signal is an output once (its export), so that the block's
             // fields are distinct.
-            let signals = plant.signals.iter().filter(|d| !spec.exports.contains(&d.name));
+            let signals = plant
+                .signals
+                .iter()
+                .filter(|d| !spec.exports.contains(&d.name));
             o.extend(signals.map(|d| named(g, d, Role::Signal)));
             o.extend(bound_outputs(&plant.signals));
             // Measured signals come in from the measure block instead of being recomputed.

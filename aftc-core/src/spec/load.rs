@@ -358,11 +358,10 @@ fn cycle_from(start: u32, leader_of: &HashMap<u32, u32>) -> String {
 
 fn check_exports(cx: &Cx<'_>, plant: &Field<'_>, exports: &[String]) -> Result<(), SpecError> {
     for e in exports {
-        let ok = cx
-            .ns
-            .names
-            .get(e)
-            .is_some_and(|n| matches!(n.kind, Kind::PlantState | Kind::PlantSignal | Kind::Output));
+        let ok =
+            cx.ns.names.get(e).is_some_and(|n| {
+                matches!(n.kind, Kind::PlantState | Kind::PlantSignal | Kind::Output)
+            });
         if !ok {
             return Err(plant.error(format!("followers export `{e}` to their own followers (see `plant.leader`), but the plant has no state or signal `{e}` and the controller no output `{e}`")));
         }

@@ -442,8 +442,8 @@ impl Enough {
 /// An inequality `lhs rel rhs` over a domain, from the spec's `[[claims]]`.
 #[derive(Clone, Debug)]
 pub struct Claim {
-    /// The paper's equation number (or a name).
-    pub eq: String,
+    /// The paper's equation number (or a name), if given.
+    pub eq: Option<String>,
     /// A short name.
     pub name: String,
     /// The expectation.
@@ -454,7 +454,7 @@ pub struct Claim {
     pub budget: BudgetSpec,
     /// Left-hand side.
     pub lhs: Id,
-    /// Comparison (`<=`, `<`, `>=`, `>`).
+    /// Comparison (`<=`, `<`, `>=`, `>`, or `=` for an identity).
     pub rel: Rel,
     /// Right-hand side.
     pub rhs: Id,

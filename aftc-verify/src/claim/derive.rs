@@ -83,7 +83,6 @@ impl Model {
             .iter()
             .filter_map(|&s| defs.get(&s).map(|&d| (d, g.var_sym(s))))
             .collect();
-        let inline = inlined(g, spec, claim, frozen, params);
         let unknown_rate = spec
             .faults
             .channels
@@ -92,16 +91,27 @@ impl Model {
             .chain(spec.leader_inputs.iter().map(|(l, _)| *l))
             .filter(|s| !rates.contains_key(s))
             .collect();
-        Model {
+        let mut m = Model {
             defs,
-            inline,
+            inline: HashMap::new(),
             rates,
             unknown_rate,
             refold,
-            frame: spec.frame.iter().copied().collect(),
-            with: claim.with.iter().copied().collect(),
+            frame: HashMap::new(),
+            with: HashMap::new(),
             elim: HashMap::new(),
-        }
+        };
+        // A `with` value is read along the closed loop too (its `dot()` taken).
+        let with: Vec<(Sym, Id)> = (claim.with.iter())
+            .map(|&(s, v)| (s, m.dots(g, v, &mut HashMap::new())))
+            .collect();
+        m.with = with.into_iter().collect();
+        let (fixed, inline) = inlined(g, &m.defs, &m.with, frozen, params);
+        m.inline = inline;
+        m.frame = (spec.frame.iter())
+            .map(|&(s, e)| (s, substitute(g, e, &fixed)))
+            .collect();
+        m
     }
 
     /// Eliminates the domain variables that others determine: where the spec defines a
@@ -165,20 +175,9 @@ impl Model {
 
     /// `e` derived (see the module doc).
     pub fn derive(&self, g: &mut Graph, e: Id) -> Id {
-        let mut e = self.dots(g, e, &mut HashMap::new());
-        // `with` again after inlining: a substituted value may bring back what it replaces
-        // (α_ω holds v). A cycle stops after one pass per entry and leaves its variables.
-        for _ in 0..=self.with.len() {
-            e = substitute(g, e, &self.with);
-            e = replace_nodes(g, e, &self.refold, &mut HashMap::new());
-            e = substitute(g, e, &self.inline);
-            if !free_symbols(g, &[e])
-                .iter()
-                .any(|s| self.with.contains_key(s))
-            {
-                break;
-            }
-        }
+        let e = self.dots(g, e, &mut HashMap::new());
+        let e = replace_nodes(g, e, &self.refold, &mut HashMap::new());
+        let e = substitute(g, e, &self.inline);
         let e = substitute(g, e, &self.frame);
         let e = substitute(g, e, &self.elim);
         g.simplify(e)
@@ -308,7 +307,7 @@ fn solve_affine(g: &mut Graph, d: Id, s: Sym, q: Sym) -> Option<Id> {
 }
 
 /// The rates of the leader's inputs: the plant's rate of the exported state, read for the
-/// leader (its states by the follower's names for them), where it uses nothing else.
+/// leader (see [`read_for_leader`]), where it can be.
 fn leader_rates(g: &mut Graph, spec: &Spec, rates: &mut HashMap<Sym, Id>) {
     let by_remote: HashMap<String, Sym> = spec
         .leader_inputs
@@ -318,52 +317,112 @@ fn leader_rates(g: &mut Graph, spec: &Spec, rates: &mut HashMap<Sym, Id>) {
     for (local, remote) in &spec.leader_inputs {
         let state = spec.plant.states.iter().find(|s| s.def.name == *remote);
         let Some(state) = state else { continue };
-        let leaves = free_symbols(g, &[state.def.expr]);
-        let mut map = HashMap::new();
-        let mut readable = true;
-        for s in leaves {
-            match by_remote.get(g.name(s)) {
-                Some(&l) => {
-                    let v = g.var_sym(l);
-                    map.insert(s, v);
-                }
-                None => readable &= spec.params.iter().any(|p| p.sym == s),
-            }
-        }
-        if readable {
-            let r = substitute(g, state.def.expr, &map);
+        if let Some(r) = read_for_leader(g, spec, state.def.expr, &by_remote) {
             rates.insert(*local, r);
         }
     }
 }
 
-/// The inlined value of every definition but the frozen ones, and the parameters'.
-fn inlined(
+/// `e`, a formula of the follower's plant, as it reads for the leader's plant: each name
+/// the leader exports by the follower's name for it (`v` → `v_j`, be it the leader's
+/// state, plant signal or commanded speed), `t` and the parameters that have one value
+/// for every robot as they are, and the plant's other signals through their definitions;
+/// `None` where it needs anything else of the leader (its faults, a parameter of its own).
+fn read_for_leader(
     g: &mut Graph,
     spec: &Spec,
-    claim: &Claim,
+    e: Id,
+    by_remote: &HashMap<String, Sym>,
+) -> Option<Id> {
+    let mut map = HashMap::new();
+    for s in free_symbols(g, &[e]) {
+        let value = if let Some(&local) = by_remote.get(g.name(s)) {
+            g.var_sym(local)
+        } else if s == spec.t || uniform_parameter(spec, s) {
+            continue;
+        } else {
+            let def = spec.plant.signals.iter().find(|d| d.sym == s)?;
+            read_for_leader(g, spec, def.expr, by_remote)?
+        };
+        map.insert(s, value);
+    }
+    Some(substitute(g, e, &map))
+}
+
+/// Whether `s` is a parameter with one formula for every robot (so the leader's is the
+/// follower's).
+fn uniform_parameter(spec: &Spec, s: Sym) -> bool {
+    spec.params
+        .iter()
+        .find(|p| p.sym == s)
+        .is_some_and(|p| p.values.windows(2).all(|w| w[0] == w[1]))
+}
+
+/// What the derivation substitutes, as `(fixed, inline)`: `fixed` holds the parameters'
+/// exact values and the claim's `with` entries, `inline` those and every definition but
+/// the frozen ones. Each value has the names it uses substituted in turn, whatever the
+/// order of the definitions (a plant signal may be a controller output, `v = u_v`): a
+/// `with` entry reaches every place its name occurs, the definitions that use it included,
+/// and replaces a parameter's value or a definition's formula.
+fn inlined(
+    g: &mut Graph,
+    defs: &HashMap<Sym, Id>,
+    with: &HashMap<Sym, Id>,
     frozen: &[Sym],
     params: &HashMap<Sym, Id>,
-) -> HashMap<Sym, Id> {
-    let mut map: HashMap<Sym, Id> = params
-        .iter()
-        .filter(|(s, _)| !frozen.contains(s))
-        .map(|(&s, &v)| (s, v))
-        .collect();
-    // Definitions in dependency order: the plant's, the controller's, then the lets.
-    let ordered = [&spec.plant, &spec.controller]
-        .into_iter()
-        .flat_map(|p| p.signals.iter().chain(&p.outputs))
-        .map(|d| (d.sym, d.expr))
-        .chain(claim.lets.iter().copied())
-        .collect::<Vec<_>>();
-    for (s, d) in ordered {
-        if !frozen.contains(&s) {
-            let v = substitute(g, d, &map);
-            map.insert(s, v);
-        }
+) -> (HashMap<Sym, Id>, HashMap<Sym, Id>) {
+    let mut r = Resolver {
+        defs,
+        with,
+        frozen,
+        params,
+        map: HashMap::new(),
+        open: HashSet::new(),
+    };
+    let fixed_names: Vec<Sym> = params.keys().chain(with.keys()).copied().collect();
+    for &s in &fixed_names {
+        r.resolve(g, s);
     }
-    map
+    let fixed = (fixed_names.iter())
+        .filter_map(|s| r.map.get(s).map(|&v| (*s, v)))
+        .collect();
+    let mut names: Vec<Sym> = defs.keys().copied().collect();
+    names.sort_unstable();
+    for s in names {
+        r.resolve(g, s);
+    }
+    (fixed, r.map)
+}
+
+/// The values of [`inlined`], each resolved once, after the names it uses.
+struct Resolver<'a> {
+    defs: &'a HashMap<Sym, Id>,
+    with: &'a HashMap<Sym, Id>,
+    frozen: &'a [Sym],
+    params: &'a HashMap<Sym, Id>,
+    map: HashMap<Sym, Id>,
+    /// Names being resolved (a `with` cycle, refused before, would meet one again).
+    open: HashSet<Sym>,
+}
+
+impl Resolver<'_> {
+    fn resolve(&mut self, g: &mut Graph, s: Sym) {
+        if self.map.contains_key(&s) || self.frozen.contains(&s) || !self.open.insert(s) {
+            return;
+        }
+        let body = (self.with.get(&s))
+            .or_else(|| self.defs.get(&s))
+            .or_else(|| self.params.get(&s))
+            .copied();
+        if let Some(body) = body {
+            for q in free_symbols(g, &[body]) {
+                self.resolve(g, q);
+            }
+            let v = substitute(g, body, &self.map);
+            self.map.insert(s, v);
+        }
+        self.open.remove(&s);
+    }
 }
 
 /// `e` with every node in `map` replaced by its image.

@@ -548,6 +548,12 @@ fn normalized(g: &mut Graph, l: Id, rel: Rel, r: Id, text: &str) -> Assumption {
         Rel::Lt => (g.sub(r, l), true),
         Rel::Ge => (g.sub(l, r), false),
         Rel::Gt => (g.sub(l, r), true),
+        // `l = r` as `−(l − r)² >= 0`.
+        Rel::Eq => {
+            let d = g.sub(l, r);
+            let sq = g.mul(d, d);
+            (g.neg(sq), false)
+        }
     };
     Assumption {
         g: gx,
@@ -571,6 +577,11 @@ fn cuts(g: &mut Graph, vars: &[Var], l: Id, rel: Rel, r: Id) -> Vec<Cut> {
         Rel::Lt => (l, r, true),
         Rel::Ge => (r, l, false),
         Rel::Gt => (r, l, true),
+        Rel::Eq => {
+            let mut both = cuts(g, vars, l, Rel::Le, r);
+            both.extend(cuts(g, vars, l, Rel::Ge, r));
+            return both;
+        }
     };
     let var_of = |g: &Graph, id: Id| match g.node(id) {
         Node::Var(s) => vars.iter().position(|v| v.sym == *s),

@@ -75,6 +75,7 @@ impl ClaimObjective<'_> {
         let m = match self.rel {
             Rel::Le | Rel::Lt => r - l,
             Rel::Ge | Rel::Gt => l - r,
+            Rel::Eq => -(r - l).abs(),
         };
         let v = aftc_core::expr::num::to_f64(&m).clamp(-f64::MAX, f64::MAX);
         let tiny = f64::from_bits(1);
@@ -140,6 +141,7 @@ fn oriented(rel: Rel, lhs: f64, rhs: f64) -> f64 {
     match rel {
         Rel::Le | Rel::Lt => rhs - lhs,
         Rel::Ge | Rel::Gt => lhs - rhs,
+        Rel::Eq => -(rhs - lhs).abs(),
     }
 }
 
@@ -156,6 +158,7 @@ fn margin_interval(rel: Rel, sides: &Tape, x: &[f64]) -> (f64, f64) {
     let m = match rel {
         Rel::Le | Rel::Lt => v[1] - v[0],
         Rel::Ge | Rel::Gt => v[0] - v[1],
+        Rel::Eq => -(v[1] - v[0]).abs(),
     };
     if m.is_bounded() {
         (m.lo(), m.hi())
@@ -240,6 +243,7 @@ fn certainly_fails(p: &Problem, sides: [Id; 2], rel: Rel, x: &[f64]) -> bool {
         let m = match rel {
             Rel::Le | Rel::Lt => r - l,
             Rel::Ge | Rel::Gt => l - r,
+            Rel::Eq => -(r - l).abs(),
         };
         return m.is_negative() || (strict && m.is_zero());
     }
@@ -271,6 +275,7 @@ pub fn confirmed(p: &Problem, x: Vec<f64>) -> Option<Counterexample> {
         [Value::Rat(l), Value::Rat(r)] => aftc_core::expr::num::to_f64(&match p.rel {
             Rel::Le | Rel::Lt => r - l,
             Rel::Ge | Rel::Gt => l - r,
+            Rel::Eq => -(r - l).abs(),
         }),
         _ => p.oriented(lhs, rhs),
     };

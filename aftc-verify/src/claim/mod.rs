@@ -370,11 +370,13 @@ impl Problem {
         matches!(self.rel, Rel::Lt | Rel::Gt)
     }
 
-    /// The margin from the sides' values: `rhs − lhs` for `<`/`<=`, `lhs − rhs` for `>`/`>=`.
+    /// The margin from the sides' values: `rhs − lhs` for `<`/`<=`, `lhs − rhs` for `>`/`>=`,
+    /// `−|rhs − lhs|` for `=`.
     pub fn oriented(&self, lhs: f64, rhs: f64) -> f64 {
         match self.rel {
             Rel::Le | Rel::Lt => rhs - lhs,
             Rel::Ge | Rel::Gt => lhs - rhs,
+            Rel::Eq => -(rhs - lhs).abs(),
         }
     }
 
@@ -383,6 +385,22 @@ impl Problem {
         match self.rel {
             Rel::Le | Rel::Lt => self.graph.sub(self.rhs, self.lhs),
             Rel::Ge | Rel::Gt => self.graph.sub(self.lhs, self.rhs),
+            Rel::Eq => {
+                let d = self.graph.sub(self.rhs, self.lhs);
+                let a = self.graph.builtin(aftc_core::expr::Builtin::Abs, &[d]);
+                self.graph.neg(a)
+            }
+        }
+    }
+
+    /// Sets the relation of the problem and of its linked and generalized variants.
+    fn set_rel(&mut self, rel: Rel) {
+        self.rel = rel;
+        for q in [&mut self.linked, &mut self.generalized]
+            .into_iter()
+            .flatten()
+        {
+            q.set_rel(rel);
         }
     }
 
@@ -695,6 +713,9 @@ pub fn run(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
 }
 
 fn run_within(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
+    if p.rel == Rel::Eq {
+        return identity(p, s, enough);
+    }
     let summary = match falsify_pass(p, s) {
         Ok(summary) => summary,
         Err(v) => return *v,
@@ -774,6 +795,45 @@ fn certified(c: certify::Certified, summary: SampleSummary) -> Verdict {
     let mut v = Verdict::new(status);
     (v.proofs, v.uncovered, v.certificates) = (c.proofs, c.uncovered, c.certificates);
     v.samples = Some(summary);
+    v
+}
+
+/// An identity `lhs = rhs`, verified as `lhs <= rhs` and then `lhs >= rhs` (within the
+/// one budget of [`run`]): falsified where either half is, certified where both are, else
+/// the weaker half's verdict, its reason saying which half.
+fn identity(p: &mut Problem, s: &Settings, enough: Enough) -> Verdict {
+    let mut halves: Vec<(Rel, Verdict)> = Vec::new();
+    for rel in [Rel::Le, Rel::Ge] {
+        p.set_rel(rel);
+        let v = run_within(p, s, enough);
+        let falsified = v.status == Status::Falsified;
+        halves.push((rel, v));
+        if falsified {
+            break;
+        }
+    }
+    p.set_rel(Rel::Eq);
+    let rank = |st: Status| match st {
+        Status::Certified => 0,
+        Status::CertifiedExcept => 1,
+        Status::Sampled => 2,
+        Status::Inconclusive => 3,
+        Status::Falsified => 4,
+    };
+    let weakest = (0..halves.len())
+        .max_by_key(|&k| (rank(halves[k].1.status), k))
+        .unwrap_or(0);
+    let (rel, mut v) = halves.remove(weakest);
+    for (_, other) in halves {
+        if matches!(v.status, Status::Certified | Status::CertifiedExcept) {
+            v.proofs.extend(other.proofs);
+            v.certificates.extend(other.certificates);
+            v.uncovered.extend(other.uncovered);
+        }
+    }
+    v.reason = v
+        .reason
+        .map(|r| format!("the half `{}`: {r}", rel.symbol()));
     v
 }
 
@@ -908,7 +968,9 @@ fn falsified(c: Counterexample) -> Verdict {
 }
 
 /// The exact value of every parameter for follower `follower` (in the claim's mode, if
-/// any): the formulas of `[params]`, each over the earlier ones.
+/// any, and with the claim's `with` values of parameters): the formulas of `[params]`,
+/// each over the earlier ones. A parameter that is a domain variable has none: it stays
+/// the variable, in the parameters defined from it too.
 fn exact_parameters(
     g: &mut Graph,
     spec: &Spec,
@@ -926,9 +988,14 @@ fn exact_parameters(
     };
     let mut exact: HashMap<Sym, Id> = HashMap::new();
     for (i, p) in spec.params.iter().enumerate() {
-        let e = match overrides.iter().rev().find(|(j, _)| *j == i) {
-            Some(&(_, v)) => g.num(v),
-            None => substitute(g, p.values[follower], &exact),
+        if claim.domain.iter().any(|(s, _)| *s == p.sym) {
+            continue;
+        }
+        let with = claim.with.iter().find(|(s, _)| *s == p.sym);
+        let e = match (with, overrides.iter().rev().find(|(j, _)| *j == i)) {
+            (Some(&(_, w)), _) => substitute(g, w, &exact),
+            (None, Some(&(_, v))) => g.num(v),
+            (None, None) => substitute(g, p.values[follower], &exact),
         };
         exact.insert(p.sym, e);
     }

@@ -38,8 +38,9 @@ fn rel(f: Option<Field<'_>>) -> Result<Rel, SpecError> {
         "<" => Ok(Rel::Lt),
         ">=" => Ok(Rel::Ge),
         ">" => Ok(Rel::Gt),
+        "=" => Ok(Rel::Eq),
         other => Err(f.error(format!(
-            "expected one of `<=`, `<`, `>=`, `>`, found `{other}`"
+            "expected one of `<=`, `<`, `>=`, `>`, `=`, found `{other}`"
         ))),
     }
 }
@@ -120,7 +121,7 @@ impl Cx<'_> {
 
     fn claim(&mut self, c: &Field<'_>, modes: &[String]) -> Result<Claim, SpecError> {
         let cf = Fields::new(c, KEYS)?;
-        let eq = cf.req("eq")?.str()?.to_string();
+        let eq = opt_str(cf.get("eq"))?;
         let enough = match cf.get("enough") {
             None => Enough::Certified,
             Some(e) => match e.str()? {
@@ -146,9 +147,17 @@ impl Cx<'_> {
             locals.push((e.key.to_string(), self.g.var(e.key)));
         }
         let mut domain = Vec::new();
+        let mut points = Vec::new();
         for e in &entries {
             let b = self.bound(&e.field.formula()?, CLAIM_KINDS, &locals, CONTEXT)?;
-            domain.push((self.g.sym(e.key), b));
+            let sym = self.g.sym(e.key);
+            // A one-point interval `[a, a]` is a fixed value: the variable takes `a`
+            // exactly, as `with` would give it (no f64 interval needs to hold it).
+            if b.lo == b.hi && !b.lo_open && !b.hi_open {
+                points.push((sym, b.lo));
+            } else {
+                domain.push((sym, b));
+            }
         }
         // A `let` is a named definition: a leaf the verifier inlines (so that `d(e, a)` can
         // differentiate by it), visible to later lets and the sides.
@@ -196,6 +205,7 @@ impl Cx<'_> {
         };
         let result = self
             .claim_body(c, &cf, &locals, domain, lets, mode, eq, enough, budget)
+            .and_then(|claim| self.with_points(claim, points, &df))
             .map(|claim| Claim {
                 mentions: closure(claim.mentions, &let_mentions),
                 ..claim
@@ -217,7 +227,7 @@ impl Cx<'_> {
         domain: Vec<(crate::expr::Sym, super::super::Bound)>,
         lets: Vec<(crate::expr::Sym, Id)>,
         mode: Option<String>,
-        eq: String,
+        eq: Option<String>,
         enough: Enough,
         budget: BudgetSpec,
     ) -> Result<Claim, SpecError> {
@@ -247,7 +257,11 @@ impl Cx<'_> {
             }
         }
         Ok(Claim {
-            name: opt_str(cf.get("name"))?.unwrap_or_else(|| format!("({eq})")),
+            name: match (opt_str(cf.get("name"))?, &eq) {
+                (Some(n), _) => n,
+                (None, Some(eq)) => format!("({eq})"),
+                (None, None) => format!("{lt} {} {rt}", r.symbol()),
+            },
             eq,
             expect: expect(cf.get("expect"))?,
             enough,
@@ -274,6 +288,27 @@ fn lets_of(c: &Result<Claim, SpecError>) -> Vec<(crate::expr::Sym, Id)> {
 }
 
 impl Cx<'_> {
+    /// `claim` with the variables of one-point domains (`points`) fixed by `with`; a name
+    /// that is both is an error at the claim's domain `df`.
+    fn with_points(
+        &self,
+        mut claim: Claim,
+        points: Vec<(Sym, Id)>,
+        df: &Field<'_>,
+    ) -> Result<Claim, SpecError> {
+        if let Some(&(s, _)) = points
+            .iter()
+            .find(|p| claim.with.iter().any(|w| w.0 == p.0))
+        {
+            return Err(df.error(format!(
+                "`{}` has a one-point domain and a `with` value: give it one of them",
+                self.g.name(s)
+            )));
+        }
+        claim.with.extend(points);
+        Ok(claim)
+    }
+
     /// A claim's `with = { v = "alpha_v" }`: spec names replaced by formulas in the derived
     /// claim (a proof step that assumes a virtual control is met).
     fn with(

@@ -42,7 +42,7 @@ fn check_claim(spec: &Spec, filter: &str) {
     {
         return;
     }
-    let mut eqs: Vec<&str> = spec.claims.iter().map(|c| c.eq.as_str()).collect();
+    let mut eqs: Vec<&str> = spec.claims.iter().filter_map(|c| c.eq.as_deref()).collect();
     eqs.dedup();
     checks::usage(
         "verify",
