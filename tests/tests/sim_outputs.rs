@@ -32,7 +32,7 @@ fn the_evaluation_that_leaves_a_domain_breaks_its_margin() {
         .stop
         .clone()
         .expect("the baseline stops in the first fault window");
-    let StopKind::LeftDomain { value, lo, hi } = stop.kind else {
+    let StopKind::LeftDomain { value, lo, hi, .. } = stop.kind else {
         panic!("expected a domain violation, got {stop}");
     };
     let m = r

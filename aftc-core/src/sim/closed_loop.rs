@@ -150,6 +150,10 @@ pub enum StopKind {
         lo: f64,
         /// The domain's upper end.
         hi: f64,
+        /// Whether the lower end is excluded, as the spec writes it.
+        lo_open: bool,
+        /// Whether the upper end is excluded.
+        hi_open: bool,
     },
     /// The model rejected a slice (a bug, or a model built from another spec).
     Model(String),
@@ -178,10 +182,20 @@ impl core::fmt::Display for Stop {
         let at = format!("t = {:.6} s, robot {}", self.t, self.robot);
         match &self.kind {
             StopKind::NonFinite { value } => write!(f, "{at}: `{}` became {value}", self.signal),
-            StopKind::LeftDomain { value, lo, hi } => {
+            StopKind::LeftDomain {
+                value,
+                lo,
+                hi,
+                lo_open,
+                hi_open,
+            } => {
+                let (open, close) = (
+                    if *lo_open { '(' } else { '[' },
+                    if *hi_open { ')' } else { ']' },
+                );
                 write!(
                     f,
-                    "{at}: `{}` = {value:.6} left its domain ({lo:.6}, {hi:.6})",
+                    "{at}: `{}` = {value} left its domain {open}{lo}, {hi}{close}",
                     self.signal
                 )
             }
@@ -650,8 +664,15 @@ impl<'a> Loop<'a> {
         for c in &self.layout.domains {
             let (v, lo, hi) = c.values(s, r);
             let judged = !finite_only || v.is_finite();
-            if judged && !(v > lo && v < hi) {
-                return Err(self.stop(t, r, &c.name, StopKind::LeftDomain { value: v, lo, hi }));
+            if judged && !c.keeps(v, lo, hi) {
+                let kind = StopKind::LeftDomain {
+                    value: v,
+                    lo,
+                    hi,
+                    lo_open: c.lo_open,
+                    hi_open: c.hi_open,
+                };
+                return Err(self.stop(t, r, &c.name, kind));
             }
         }
         Ok(())

@@ -6,7 +6,7 @@ use super::closed_loop::Scratch;
 use super::layout::Check;
 use super::observe::{Extreme, Margin, record};
 use crate::rt::{Lanes, Scalar};
-use wide::{CmpLe, CmpLt};
+use wide::CmpLt;
 
 /// One check of one lane group's robots, lane by lane (the unused lanes repeat the last
 /// robot): a margin's record while it is taken in lanes.
@@ -73,12 +73,18 @@ impl LaneMargins {
                 }
                 let d = Scalar::min(v - lo, hi - v);
                 let slot = &mut self.slots[at];
-                let breaks = slot.kept & (d.cmp_le(Lanes::ZERO) | d.is_nan());
+                let breaks = slot.kept & !c.keeps_lanes(v, lo, hi);
                 if (slot.t.is_nan() | d.is_nan() | breaks).any() {
                     store(slot, margins, robots, nc, k);
                     for (i, &r) in robots.iter().enumerate() {
                         let [v, lo, hi] = [v, lo, hi].map(|x| x.as_array_ref()[i]);
-                        record(&mut margins[r * nc + k], v, lo, hi, t, false);
+                        record(
+                            &mut margins[r * nc + k],
+                            c.keeps(v, lo, hi),
+                            (v, lo, hi),
+                            t,
+                            false,
+                        );
                     }
                     *slot = load(margins, robots, nc, k);
                     continue;
@@ -215,11 +221,14 @@ mod tests {
     /// the margins recorded robot by robot, to the bit, whenever they are read.
     #[test]
     fn margins_recorded_in_lanes_are_those_recorded_robot_by_robot() {
+        // One check with open ends, one with closed ends (a tie at an end keeps it).
         let checks = [0, 3].map(|at| Check {
             name: format!("c{at}"),
             value: at,
             lo: at + 1,
             hi: at + 2,
+            lo_open: at == 0,
+            hi_open: at == 0,
         });
         let start: Vec<Margin> = (0..6).map(|k| margin(k / 2 + 1)).collect();
         let (mut want, mut got) = (start.clone(), start);
@@ -252,7 +261,13 @@ mod tests {
             for (r, row) in rows.iter().enumerate() {
                 for (k, c) in checks.iter().enumerate() {
                     let (v, lo, hi) = c.values_in(row);
-                    record(&mut want[r * 2 + k], v, lo, hi, t, after);
+                    record(
+                        &mut want[r * 2 + k],
+                        c.keeps(v, lo, hi),
+                        (v, lo, hi),
+                        t,
+                        after,
+                    );
                 }
             }
             if step % 37 == 36 {
@@ -261,7 +276,13 @@ mod tests {
                 for (r, row) in rows.iter().enumerate() {
                     for (k, c) in checks.iter().enumerate() {
                         let (v, lo, hi) = c.values_in(row);
-                        record(&mut got[r * 2 + k], v, lo, hi, t, after);
+                        record(
+                            &mut got[r * 2 + k],
+                            c.keeps(v, lo, hi),
+                            (v, lo, hi),
+                            t,
+                            after,
+                        );
                     }
                 }
             } else {

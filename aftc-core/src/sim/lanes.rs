@@ -5,7 +5,6 @@
 use super::closed_loop::{Formation, Loop, Scratch, Stop, zero_if_finite};
 use super::layout::Layout;
 use crate::rt::{Kernel, LANES, Lanes};
-use wide::{CmpGt, CmpLt};
 
 /// Robots evaluated together: one, or up to [`LANES`] in lanes (of one rank, unless every
 /// export is a plant state).
@@ -241,13 +240,13 @@ impl Loop<'_> {
     }
 
     /// Whether every robot keeps every domain in the full outputs in lanes (`s.full_lanes`),
-    /// all finite: `lo < value < hi`, as [`Loop::check_domains`] judges them.
+    /// all finite, as [`Loop::check_domains`] judges them ([`Check::keeps`]).
     fn lane_domains_kept(&self, s: &Scratch) -> bool {
         let mut kept = Lanes::splat(f64::from_bits(u64::MAX));
         for (_, out) in s.lane_rows() {
             for c in &self.layout.domains {
                 let (v, lo, hi) = (out[c.value], out[c.lo], out[c.hi]);
-                kept &= v.cmp_gt(lo) & v.cmp_lt(hi);
+                kept &= c.keeps_lanes(v, lo, hi);
             }
         }
         kept.all()

@@ -2,7 +2,8 @@
 //! closed loop uses on every stage, resolved once by name.
 
 use crate::program::{Program, Role};
-use crate::rt::Block;
+use crate::rt::{Block, Lanes};
+use wide::{CmpGe, CmpGt, CmpLe, CmpLt};
 use crate::spec::Spec;
 use core::ops::Range;
 
@@ -18,9 +19,38 @@ pub struct Check {
     pub lo: usize,
     /// Index of the upper end, as `value`.
     pub hi: usize,
+    /// Whether the lower end is excluded (`(lo, …`), as the spec writes it.
+    pub lo_open: bool,
+    /// Whether the upper end is excluded (`…, hi)`).
+    pub hi_open: bool,
 }
 
 impl Check {
+    /// Whether `v` lies in the interval from `lo` to `hi`, each end excluded or included
+    /// as written (`[0, 1]` keeps 0 and 1, `(0, 1)` neither); a NaN lies in none.
+    #[must_use]
+    pub fn keeps(&self, v: f64, lo: f64, hi: f64) -> bool {
+        let above = if self.lo_open { v > lo } else { v >= lo };
+        let below = if self.hi_open { v < hi } else { v <= hi };
+        above && below
+    }
+
+    /// [`Check::keeps`] in lanes: every bit set in the lanes that keep the interval.
+    #[must_use]
+    pub fn keeps_lanes(&self, v: Lanes, lo: Lanes, hi: Lanes) -> Lanes {
+        let above = if self.lo_open {
+            v.cmp_gt(lo)
+        } else {
+            v.cmp_ge(lo)
+        };
+        let below = if self.hi_open {
+            v.cmp_lt(hi)
+        } else {
+            v.cmp_le(hi)
+        };
+        above & below
+    }
+
     /// The value of the signal and the ends of its interval among a robot's full kernel
     /// outputs `row`.
     #[must_use]
@@ -100,7 +130,9 @@ fn roles(p: &Program, b: Block, role: Role) -> Range<usize> {
     first..first + n
 }
 
-fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
+/// The checks of block `b` whose ends are its outputs of roles `lo`, `hi`, each end open
+/// or closed as the spec's `domain` (for [`Role::DomainLo`]) or `bound` writes it.
+fn checks(spec: &Spec, p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
     let outs = &p.block(b).outputs;
     let at = match b {
         Block::Plant => p.block(Block::Controller).outputs.len(),
@@ -112,14 +144,34 @@ fn checks(p: &Program, b: Block, lo: Role, hi: Role) -> Vec<Check> {
         .filter_map(|(k, o)| {
             let value = p.signal_index(b, &o.name)?;
             let up = p.output_index(b, &o.name, hi)?;
+            let (lo_open, hi_open) = openness(spec, &o.name, lo == Role::DomainLo);
             Some(Check {
                 name: o.name.clone(),
                 value: at + value,
                 lo: at + k,
                 hi: at + up,
+                lo_open,
+                hi_open,
             })
         })
         .collect()
+}
+
+/// Whether the ends of signal `name`'s domain (`domain`) or bound are open.
+fn openness(spec: &Spec, name: &str, domain: bool) -> (bool, bool) {
+    let parts = [&spec.plant, &spec.controller];
+    let def = parts
+        .iter()
+        .flat_map(|p| p.signals.iter().chain(&p.outputs))
+        .find(|d| d.name == name);
+    let interval = def.and_then(|d| {
+        if domain {
+            d.domain.as_ref()
+        } else {
+            d.bound.as_ref()
+        }
+    });
+    interval.map_or((true, true), |b| (b.lo_open, b.hi_open))
 }
 
 /// The plant state each export is, if every export is a plant state.
@@ -150,10 +202,16 @@ impl Layout {
             .iter()
             .map(|(_, r)| spec.exports.iter().position(|e| e == r).unwrap_or(0))
             .collect();
-        let mut domains = checks(p, Block::Controller, Role::DomainLo, Role::DomainHi);
-        domains.extend(checks(p, Block::Plant, Role::DomainLo, Role::DomainHi));
-        let mut bounds = checks(p, Block::Controller, Role::BoundLo, Role::BoundHi);
-        bounds.extend(checks(p, Block::Plant, Role::BoundLo, Role::BoundHi));
+        let mut domains = checks(spec, p, Block::Controller, Role::DomainLo, Role::DomainHi);
+        domains.extend(checks(
+            spec,
+            p,
+            Block::Plant,
+            Role::DomainLo,
+            Role::DomainHi,
+        ));
+        let mut bounds = checks(spec, p, Block::Controller, Role::BoundLo, Role::BoundHi);
+        bounds.extend(checks(spec, p, Block::Plant, Role::BoundLo, Role::BoundHi));
         Layout {
             n_plant: spec.plant.states.len(),
             n_ctrl: spec.controller.states.len(),

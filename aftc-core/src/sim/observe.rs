@@ -449,7 +449,7 @@ impl<'a> Observer<'a> {
         {
             for (m, c) in ms.iter_mut().zip(&self.checks) {
                 let (v, lo, hi) = c.values_in(row);
-                record(m, v, lo, hi, t, after);
+                record(m, c.keeps(v, lo, hi), (v, lo, hi), t, after);
             }
         }
     }
@@ -507,12 +507,12 @@ impl<'a> Observer<'a> {
             let m = &mut self.summary.margins[r * per_robot + k];
             let own = c.name == stop.signal && m.kind == "domain";
             match stop.kind {
-                StopKind::LeftDomain { value, lo, hi } if own => {
-                    record(m, value, lo, hi, stop.t, stop.t >= self.transient);
+                StopKind::LeftDomain { value, lo, hi, .. } if own => {
+                    record(m, false, (value, lo, hi), stop.t, stop.t >= self.transient);
                 }
                 StopKind::LeftDomain { .. } => margin(m, c, s, r, stop.t, stop.t >= self.transient),
                 StopKind::NonFinite { value } if c.name == stop.signal => {
-                    record(m, value, f64::NAN, f64::NAN, stop.t, false);
+                    record(m, false, (value, f64::NAN, f64::NAN), stop.t, false);
                 }
                 _ => {}
             }
@@ -569,13 +569,20 @@ fn reset_bin(bin: &mut [f64]) {
 
 fn margin(m: &mut Margin, c: &Check, s: &Scratch, r: usize, t: f64, after: bool) {
     let (v, lo, hi) = c.values(s, r);
-    record(m, v, lo, hi, t, after);
+    record(m, c.keeps(v, lo, hi), (v, lo, hi), t, after);
 }
 
-/// Records the value `v` of a signal that must stay in `(lo, hi)` at `t`.
-pub(super) fn record(m: &mut Margin, v: f64, lo: f64, hi: f64, t: f64, after: bool) {
+/// Records the value `v` of a signal that must stay between `lo` and `hi` at `t`
+/// (`kept`: whether it does, by [`Check::keeps`]).
+pub(super) fn record(
+    m: &mut Margin,
+    kept: bool,
+    (v, lo, hi): (f64, f64, f64),
+    t: f64,
+    after: bool,
+) {
     let d = (v - lo).min(hi - v);
-    if d.is_nan() || d <= 0.0 {
+    if !kept {
         m.kept = false;
     }
     if d.is_nan() || d < m.tightest.value || m.tightest.t.is_nan() {
