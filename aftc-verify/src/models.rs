@@ -1,11 +1,35 @@
-//! The models the CLI can run: the controller that `controller!` generated from the
-//! embedded paper spec, and the interpreter for any other spec.
+//! The models the CLI can run: the controllers that `controller!` generated from every spec
+//! file of the repository (`aftc-core/specs/*.toml`), and the interpreter for any other spec.
 
 use aftc_core::program::{Interp, Program, ProgramError};
 use aftc_core::rt::Model;
 use aftc_core::spec::Spec;
 
 aftc_macros::controller!("../aftc-core/specs/li2023.toml");
+aftc_macros::controller!("../aftc-core/specs/kanayama1990.toml");
+aftc_macros::controller!("../aftc-core/specs/tee2009.toml");
+aftc_macros::controller!("../aftc-core/specs/desai2001.toml");
+
+/// A boxed generated model.
+type Make = fn() -> Box<dyn Model + Sync>;
+
+/// The generated models, each with its spec's name and program fingerprint.
+const GENERATED: &[(&str, u64, Make)] = &[
+    ("li2023", li2023::FINGERPRINT, || Box::new(li2023::Model)),
+    ("kanayama1990", kanayama1990::FINGERPRINT, || {
+        Box::new(kanayama1990::Model)
+    }),
+    ("tee2009", tee2009::FINGERPRINT, || Box::new(tee2009::Model)),
+    ("desai2001", desai2001::FINGERPRINT, || {
+        Box::new(desai2001::Model)
+    }),
+];
+
+/// The names of the specs whose generated code is compiled into this crate.
+#[must_use]
+pub fn generated_specs() -> Vec<&'static str> {
+    GENERATED.iter().map(|g| g.0).collect()
+}
 
 /// Which implementation runs a spec.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -29,8 +53,36 @@ pub fn model_for(spec: &Spec) -> Result<(Box<dyn Model + Sync>, Engine), Program
 /// very program, the interpreter otherwise.
 #[must_use]
 pub fn model_of(prog: &Program) -> (Box<dyn Model + Sync>, Engine) {
-    if prog.fingerprint() == li2023::FINGERPRINT {
-        return (Box::new(li2023::Model), Engine::Generated);
+    let fingerprint = prog.fingerprint();
+    match GENERATED.iter().find(|g| g.1 == fingerprint) {
+        Some(&(_, _, make)) => (make(), Engine::Generated),
+        None => (Box::new(Interp::new(prog.clone())), Engine::Interpreted),
     }
-    (Box::new(Interp::new(prog.clone())), Engine::Interpreted)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every spec file of `aftc-core/specs` has its generated code compiled in (so that the
+    /// real compiler builds what `aftc derive` prints for it), and runs on it.
+    #[test]
+    fn every_spec_of_the_repository_runs_on_its_generated_code() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../aftc-core/specs");
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|x| x != "toml") {
+                continue;
+            }
+            let spec = Spec::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+            let (_, engine) = model_for(&spec).unwrap();
+            assert_eq!(engine, Engine::Generated, "{}", path.display());
+            names.push(spec.name);
+        }
+        names.sort();
+        let mut compiled = generated_specs();
+        compiled.sort_unstable();
+        assert_eq!(names, compiled);
+    }
 }

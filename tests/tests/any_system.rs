@@ -16,6 +16,9 @@ use aftc_verify::verify::{SpecReport, expectation_met, verify_spec};
 
 aftc_macros::controller!("../aftc-core/specs/tee2009.toml");
 aftc_macros::controller!("../aftc-core/specs/kanayama1990.toml");
+aftc_macros::controller!("../aftc-core/specs/desai2001.toml");
+aftc_macros::controller!("specs/unicycle_chain.toml");
+aftc_macros::controller!("specs/pendulum.toml");
 
 /// One first-order system with no formation, no reference and no leader.
 const SINGLE: &str = r#"
@@ -310,7 +313,12 @@ fn a_follower_exports_its_commanded_speed_to_its_own_follower() {
     let (t, e1, e2) = (col("t"), col("e_1"), col("e_2"));
     let last = t.len() - 1;
     let decay = (-2.0 * t[last]).exp();
-    assert!((e1[last] - e1[0] * decay).abs() < 1e-6, "{} {}", e1[0], e1[last]);
+    assert!(
+        (e1[last] - e1[0] * decay).abs() < 1e-6,
+        "{} {}",
+        e1[0],
+        e1[last]
+    );
     assert!((e2[last]).abs() < 1e-2, "e_2 = {}", e2[last]);
 }
 
@@ -338,7 +346,10 @@ fn a_formula_that_may_not_use_a_name_says_which_rule_keeps_it_out() {
             "rho",
         ),
         (
-            CHAIN.replace("measures = [\"x\", \"x_j\", \"u_j\"]", "measures = [\"x_j\", \"u_j\"]"),
+            CHAIN.replace(
+                "measures = [\"x\", \"x_j\", \"u_j\"]",
+                "measures = [\"x_j\", \"u_j\"]",
+            ),
             "",
             "controller.signals.e",
             "`x` is a plant state, which the controller cannot use: it sees the plant only through what it measures (`u_j`, `x_j`); add `x` to `controller.measures`",
@@ -361,10 +372,13 @@ fn a_formula_that_may_not_use_a_name_says_which_rule_keeps_it_out() {
 
 #[test]
 fn an_export_that_is_nothing_a_robot_has_names_what_it_may_be() {
-    let text = CHAIN.replace("u_j = \"u\"", "u_j = \"w\"").replace("u = \"cos(t)\"", "u = \"cos(t)\"\nw = \"1\"");
+    let text = CHAIN
+        .replace("u_j = \"u\"", "u_j = \"w\"")
+        .replace("u = \"cos(t)\"", "u = \"cos(t)\"\nw = \"1\"");
     let e = error(&text);
     assert!(
-        e.message.contains("the plant has no state or signal `w` and the controller no output `w`"),
+        e.message
+            .contains("the plant has no state or signal `w` and the controller no output `w`"),
         "{e}"
     );
 }
@@ -693,4 +707,165 @@ fn kanayama1990_claims_are_verified_and_a_reversing_reference_is_not_covered() {
         "v_r = {vr}, margin {}",
         ce.margin
     );
+}
+
+/// The l–ψ formation of Desai, Ostrowski and Kumar (2001) on its generated code: robot 2
+/// follows robot 1 through robot 1's commanded speeds (outputs it exports), and the law
+/// linearises both robots' shape errors exactly, `l̇ = a1 (l_d − l)`, `ψ̇ = a2 (ψ_d − ψ)`, so
+/// that each error is its initial value times `e^{−a t}` and V never rises.
+#[test]
+fn desai2001_shape_errors_decay_exponentially_on_generated_code() {
+    let spec = example("desai2001");
+    let run = generated_run(&spec, &desai2001::Model);
+    let (a1, a2) = (param(&spec, "a1"), param(&spec, "a2"));
+    let t = run.trace.column("t").unwrap();
+    let col = |n: &str| run.trace.column(n).unwrap();
+    for robot in [1, 2] {
+        let (zl, zp) = (col(&format!("z_l_{robot}")), col(&format!("z_psi_{robot}")));
+        assert!(
+            zl[0].abs() > 0.1 && zp[0].abs() > 0.1,
+            "robot {robot} starts in shape: z_l = {}, z_psi = {}",
+            zl[0],
+            zp[0]
+        );
+        for k in 0..t.len() {
+            let (el, ep) = (zl[0] * (-a1 * t[k]).exp(), zp[0] * (-a2 * t[k]).exp());
+            assert!(
+                (zl[k] - el).abs() < 1e-8 && (zp[k] - ep).abs() < 1e-8,
+                "robot {robot} at t = {}: z_l = {} (closed form {el}), z_psi = {} ({ep})",
+                t[k],
+                zl[k],
+                zp[k]
+            );
+        }
+        non_increasing(&format!("V_{robot}"), &col(&format!("V_{robot}")), 1e-12);
+    }
+    // Robot 2's leader is robot 1, which moves with its commanded speeds, not with the
+    // reference's: they differ along the run.
+    let (v1, v_ref) = (col("v_1"), 0.5);
+    assert!(
+        v1.iter().any(|v| (v - v_ref).abs() > 0.1),
+        "robot 1 drives at the reference's speed"
+    );
+}
+
+/// The same formation with the speeds as plant signals of the outputs (`v = u_v`), which
+/// the followers export: its generated code builds (each exported signal is one field of
+/// the plant block) and runs the formation of `desai2001.toml` to the last digits.
+#[test]
+fn exported_plant_signals_of_outputs_generate_code_that_runs_the_same_formation() {
+    let path = format!("{}/specs/unicycle_chain.toml", env!("CARGO_MANIFEST_DIR"));
+    let spec = Spec::from_file(std::path::Path::new(&path)).unwrap_or_else(|e| panic!("{e}"));
+    let chain = generated_run(&spec, &unicycle_chain::Model);
+    let paper = generated_run(&example("desai2001"), &desai2001::Model);
+    for name in ["x_2", "y_2", "theta_2", "v_1", "omega_2"] {
+        let (a, b) = (
+            chain.trace.column(name).unwrap(),
+            paper.trace.column(name).unwrap(),
+        );
+        let worst = a
+            .iter()
+            .zip(&b)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(worst < 1e-12, "{name}: the two writings differ by {worst}");
+    }
+}
+
+/// A domain's ends are read as written by the simulator, as by the verifier: `[0, 1]`
+/// holds 0 and 1, `(0, 1)` neither. A signal that starts at 0 and stays there runs to the
+/// end in `[0, 1]` and in `[0, 1)`, and stops at t = 0 in `(0, 1]`, the message printing
+/// the interval as written, with the ends in full.
+#[test]
+fn closed_domain_ends_are_closed_in_the_simulator() {
+    let run = |domain: &str| {
+        let text = SINGLE
+            .replace("init = \"1\"", "init = \"0\"")
+            .replace(
+                "[controller.outputs]",
+                &format!("[controller.signals]\ne = {{ body = \"x\", domain = \"{domain}\" }}\n\n[controller.outputs]"),
+            );
+        let spec = load(&text);
+        let model = Interp::new(Program::new(&spec).unwrap());
+        let params = spec.param_table(None, &[]).unwrap();
+        let settings = Settings {
+            t_end: 1.0,
+            ..Settings::from_spec(&spec)
+        };
+        simulate(&spec, &model, &params.values, &settings, &mut |_| {})
+    };
+    for kept in ["[0, 1]", "[0, 1)", "[0, 0.1]"] {
+        let r = run(kept).unwrap_or_else(|e| panic!("{kept}: {e}"));
+        assert!(r.stop.is_none(), "{kept}: {:?}", r.stop);
+        assert!(
+            r.summary.margins.iter().all(|m| m.kept),
+            "{kept}: {:?}",
+            r.summary.margins
+        );
+    }
+    let refused = match run("(0, 0.1]") {
+        Err(e) => e.to_string(),
+        Ok(r) => r.stop.map(|s| s.to_string()).unwrap_or_default(),
+    };
+    assert!(
+        refused.contains("`e` = 0 left its domain (0, 0.1]"),
+        "{refused}"
+    );
+}
+
+/// Every spec file of the repository (`aftc-core/specs`, `tests/specs`) has its generated
+/// code compiled by the real compiler in this crate: its program's fingerprint is that of
+/// one of the modules `controller!` generated above.
+#[test]
+fn every_spec_file_of_the_repository_has_its_generated_code_compiled_here() {
+    let compiled = [
+        aftc_tests::li2023::FINGERPRINT,
+        tee2009::FINGERPRINT,
+        kanayama1990::FINGERPRINT,
+        desai2001::FINGERPRINT,
+        unicycle_chain::FINGERPRINT,
+        pendulum::FINGERPRINT,
+    ];
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut seen = 0;
+    for dir in [root.join("../aftc-core/specs"), root.join("specs")] {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|x| x != "toml") {
+                continue;
+            }
+            let spec = Spec::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+            let fingerprint = Program::new(&spec).unwrap().fingerprint();
+            assert!(
+                compiled.contains(&fingerprint),
+                "{}: no generated module of this spec is compiled in this test crate: add `controller!` for it",
+                path.display()
+            );
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, compiled.len());
+}
+
+/// The claims of `desai2001.toml`, verified: the false variant (a doubled gain) is
+/// falsified, and no true claim is (their expectation is `holds`; which of them the
+/// verifier certifies is printed).
+#[test]
+fn desai2001_claims_are_verified_soundly() {
+    let spec = example("desai2001");
+    let report = verify(&spec);
+    for r in &report.claims {
+        eprintln!("{}", r.line());
+        let claim = &spec.claims[r.index];
+        let certified = matches!(r.verdict.status, Status::Certified | Status::CertifiedExcept);
+        match claim.expect {
+            aftc_core::spec::Expect::Holds => {
+                assert_ne!(r.verdict.status, Status::Falsified, "{}", r.details());
+            }
+            _ => {
+                assert!(!certified, "{}", r.details());
+            }
+        }
+    }
+    let wrong = report.claims.iter().find(|r| r.name.starts_with("a wrong gain")).unwrap();
+    assert_eq!(wrong.verdict.status, Status::Falsified, "{}", wrong.details());
 }

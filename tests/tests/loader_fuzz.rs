@@ -9,6 +9,9 @@
 //! Inputs are kept small (formulas of at most a few hundred terms): a formula chaining a few
 //! thousand binary operators overflows the stack of a test thread in `lower`, which is an
 //! abort, not a panic; that is reported separately rather than fuzzed here.
+//!
+//! The code that mutated specs generate is also built by the real compiler: one crate, a
+//! module per spec, one `cargo check`.
 
 use aftc_core::expr::Graph;
 use aftc_core::expr::lower::lower_str;
@@ -21,6 +24,8 @@ use proptest::sample::Index;
 use proptest::test_runner::TestCaseError;
 
 const PENDULUM: &str = include_str!("../specs/pendulum.toml");
+const DESAI: &str = include_str!("../../aftc-core/specs/desai2001.toml");
+const CHAIN: &str = include_str!("../specs/unicycle_chain.toml");
 const FILE: &str = "fuzz.toml";
 
 /// The error is located inside `text` and reads `file:line:col: field: message`.
@@ -458,4 +463,86 @@ fn mutations_reach_many_fields() {
 fn the_unmutated_specs_load() {
     assert!(load(PENDULUM).unwrap());
     assert!(load(LI2023).unwrap());
+}
+
+/// How many mutated specs that load and lower [`generated_code_builds`] compiles.
+const BUILT: usize = 40;
+
+/// Mutated specs (of the pendulum, the paper, and both writings of the l–ψ formation) that
+/// load and lower generate Rust that the real compiler accepts: their modules, one per
+/// spec, in one crate that depends on `aftc-core` as the generated code does, checked by
+/// `cargo check` in the test's scratch directory (the workspace's lock file pins the same
+/// dependencies). The mutations are drawn from a fixed seed, so a failure names a spec
+/// that reproduces.
+#[test]
+fn generated_code_builds() {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::{RngAlgorithm, TestRng, TestRunner};
+    let rng = TestRng::deterministic_rng(RngAlgorithm::ChaCha);
+    let mut runner = TestRunner::new_with_rng(ProptestConfig::default(), rng);
+    let bases = [PENDULUM, LI2023, DESAI, CHAIN];
+    let (mut modules, mut texts) = (Vec::new(), Vec::new());
+    for k in 0..4000 {
+        if modules.len() == BUILT {
+            break;
+        }
+        let base = bases[k % bases.len()];
+        let muts = proptest::collection::vec(mutation(words(base)), 1..4)
+            .new_tree(&mut runner)
+            .unwrap()
+            .current();
+        let text = apply(base, &muts);
+        let Ok(spec) = Spec::parse(&text, FILE) else {
+            continue;
+        };
+        if Program::new(&spec).is_err() {
+            continue;
+        }
+        let code = aftc_core::codegen::generate_pretty(&spec)
+            .unwrap_or_else(|e| panic!("a spec that loads generates no Rust: {e}\n{text}"));
+        modules.push(format!("pub mod case_{} {{\n{code}\n}}\n", modules.len()));
+        texts.push(text);
+    }
+    assert_eq!(modules.len(), BUILT, "too few mutated specs load");
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("generated_code_builds");
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let core = root.join("aftc-core").canonicalize().unwrap();
+    let manifest = format!(
+        "[package]\nname = \"generated-code-builds\"\nversion = \"0.0.0\"\nedition = \"2024\"\n\n\
+         [lib]\npath = \"lib.rs\"\n\n[dependencies]\naftc-core = {{ path = {:?}, default-features = false }}\n\n[workspace]\n",
+        core.display().to_string()
+    );
+    std::fs::write(dir.join("Cargo.toml"), manifest).unwrap();
+    std::fs::copy(root.join("Cargo.lock"), dir.join("Cargo.lock")).unwrap();
+    std::fs::write(dir.join("lib.rs"), modules.concat()).unwrap();
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .args(["check", "--offline", "--quiet", "--message-format=short"])
+        .current_dir(&dir)
+        .env("CARGO_TARGET_DIR", dir.join("target"))
+        .output()
+        .unwrap();
+    let errors = String::from_utf8_lossy(&out.stderr);
+    // The spec of the first error: the module whose lines hold the error's line.
+    let line = errors
+        .split("lib.rs:")
+        .nth(1)
+        .and_then(|r| r.split(':').next())
+        .and_then(|n| n.parse::<usize>().ok());
+    let mut first = 1;
+    let case = line.and_then(|l| {
+        modules.iter().position(|m| {
+            first += m.lines().count();
+            l < first
+        })
+    });
+    assert!(
+        out.status.success(),
+        "the generated code does not build:\n{errors}\n{}",
+        case.map_or_else(String::new, |k| format!(
+            "the spec of case_{k}:\n{}",
+            texts[k]
+        ))
+    );
 }
