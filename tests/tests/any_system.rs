@@ -856,7 +856,10 @@ fn desai2001_claims_are_verified_soundly() {
     for r in &report.claims {
         eprintln!("{}", r.line());
         let claim = &spec.claims[r.index];
-        let certified = matches!(r.verdict.status, Status::Certified | Status::CertifiedExcept);
+        let certified = matches!(
+            r.verdict.status,
+            Status::Certified | Status::CertifiedExcept
+        );
         match claim.expect {
             aftc_core::spec::Expect::Holds => {
                 assert_ne!(r.verdict.status, Status::Falsified, "{}", r.details());
@@ -866,6 +869,15 @@ fn desai2001_claims_are_verified_soundly() {
             }
         }
     }
-    let wrong = report.claims.iter().find(|r| r.name.starts_with("a wrong gain")).unwrap();
-    assert_eq!(wrong.verdict.status, Status::Falsified, "{}", wrong.details());
+    let wrong = report
+        .claims
+        .iter()
+        .find(|r| r.name.starts_with("a wrong gain"))
+        .unwrap();
+    assert_eq!(
+        wrong.verdict.status,
+        Status::Falsified,
+        "{}",
+        wrong.details()
+    );
 }

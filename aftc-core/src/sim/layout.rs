@@ -3,9 +3,9 @@
 
 use crate::program::{Program, Role};
 use crate::rt::{Block, Lanes};
-use wide::{CmpGe, CmpGt, CmpLe, CmpLt};
 use crate::spec::Spec;
 use core::ops::Range;
+use wide::{CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// A signal whose value must stay between two other outputs of the same block.
 #[derive(Clone, Debug)]
