@@ -1,19 +1,32 @@
-//! Budgets of time and memory for one claim's verification.
+//! Budgets of time, memory and steps for one claim's verification.
 //!
 //! [`scope`] runs a verification with a [`Budget`] active on the current thread. Every
 //! enumeration that can grow (fact products, Handelman pairs, Gram bases, Bernstein
 //! tensors and patches, interval boxes, polynomial products, samples) calls [`reserve`]
 //! with the size of what it is about to allocate *before* allocating it, and the long loops
-//! call [`check`]. When either limit is passed the claim ends `inconclusive`, naming the
-//! step that ran out, instead of running on or taking the machine's memory.
+//! call [`check`]. When a limit is passed the claim ends `inconclusive`, naming the step
+//! that ran out, instead of running on or taking the machine's memory.
+//!
+//! Each of those calls is one **step**. A step budget measures work in a unit that does not
+//! depend on the machine's speed or load: the same claim with the same step budget ends
+//! the same way on any machine (the soundness suite relies on it). Steps of an inner scope
+//! count in the scopes around it, and an inner scope has at most the steps its outer scope
+//! has left.
 //!
 //! ```
 //! use aftc_verify::budget::{self, Budget};
-//! let tight = Budget { seconds: 10.0, memory_mb: 1.0 };
+//! let tight = Budget { memory_mb: 1.0, ..Budget::default() };
 //! let ((), out) = budget::scope(tight, || {
 //!     assert!(budget::reserve("a table", 1 << 30, 8).is_err());
 //! });
 //! assert!(out.unwrap().to_string().contains("a table"));
+//! let few = Budget { steps: 3, ..Budget::default() };
+//! let (used, out) = budget::scope(few, || {
+//!     while budget::check_at("a loop").is_ok() {}
+//!     budget::steps_used()
+//! });
+//! assert_eq!(used, 4);
+//! assert!(out.unwrap().to_string().contains("step budget of 3"));
 //! ```
 
 use aftc_core::sim::Interrupt;
@@ -22,14 +35,17 @@ use std::cell::RefCell;
 use std::fmt;
 use std::time::{Duration, Instant};
 
-/// The most one claim may take: wall-clock seconds, and megabytes for any one structure the
-/// verifier builds (an estimate made before allocating it).
+/// The most one claim may take: wall-clock seconds, megabytes for any one structure the
+/// verifier builds (an estimate made before allocating it), and steps.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Budget {
     /// Wall-clock time, seconds.
     pub seconds: f64,
     /// Memory, megabytes (10^6 bytes).
     pub memory_mb: f64,
+    /// Steps: calls of [`check_at`], [`check`] and [`reserve`], the ones made after the
+    /// budget ran out included (`u64::MAX`, the default: no limit).
+    pub steps: u64,
 }
 
 impl Default for Budget {
@@ -37,16 +53,18 @@ impl Default for Budget {
         Budget {
             seconds: 20.0,
             memory_mb: 2000.0,
+            steps: u64::MAX,
         }
     }
 }
 
 impl Budget {
-    /// This budget with what `spec` sets replaced.
+    /// This budget with what `spec` sets replaced (a spec sets no steps).
     pub fn with(self, spec: &aftc_core::spec::BudgetSpec) -> Budget {
         Budget {
             seconds: spec.seconds.unwrap_or(self.seconds),
             memory_mb: spec.memory_mb.unwrap_or(self.memory_mb),
+            steps: self.steps,
         }
     }
 
@@ -80,6 +98,9 @@ struct Active {
     deadline: Instant,
     bytes: u128,
     budget: Budget,
+    /// The most steps, the outer scope's remaining ones included.
+    steps: u64,
+    used: u64,
     first: Option<Exhausted>,
     stop: Interrupt,
 }
@@ -104,17 +125,34 @@ pub fn scope_until<T>(
     f: impl FnOnce() -> T,
 ) -> (T, Option<Exhausted>) {
     let secs = Duration::try_from_secs_f64(budget.seconds).unwrap_or(Duration::MAX);
+    let outer_left = ACTIVE.with(|a| {
+        a.borrow()
+            .as_ref()
+            .map_or(u64::MAX, |a| a.steps.saturating_sub(a.used))
+    });
     let active = Active {
         deadline: Instant::now().checked_add(secs).unwrap_or_else(far_future),
         bytes: (budget.memory_mb * 1e6) as u128,
         budget,
+        steps: budget.steps.min(outer_left),
+        used: 0,
         first: None,
         stop: stop.clone(),
     };
-    let outer = ACTIVE.with(|a| a.borrow_mut().replace(active));
+    let mut outer = ACTIVE.with(|a| a.borrow_mut().replace(active));
     let value = f();
-    let inner = ACTIVE.with(|a| std::mem::replace(&mut *a.borrow_mut(), outer));
+    let inner = ACTIVE.with(|a| a.borrow_mut().take());
+    if let (Some(o), Some(i)) = (outer.as_mut(), inner.as_ref()) {
+        o.used = o.used.saturating_add(i.used);
+    }
+    ACTIVE.with(|a| *a.borrow_mut() = outer);
     (value, inner.and_then(|a| a.first))
+}
+
+/// The steps taken so far in the active scope, those of the scopes that ran inside it
+/// included (0 outside any scope).
+pub fn steps_used() -> u64 {
+    ACTIVE.with(|a| a.borrow().as_ref().map_or(0, |a| a.used))
 }
 
 fn far_future() -> Instant {
@@ -131,25 +169,31 @@ fn record(what: String, interrupted: bool) -> Exhausted {
     e
 }
 
-/// An error when the active budget's time has passed or its [`Interrupt`] was raised
-/// (`Ok` outside any scope).
+/// One step: an error when the active budget's steps or time have run out or its
+/// [`Interrupt`] was raised (`Ok` outside any scope).
 ///
 /// # Errors
 /// [`Exhausted`] naming `what` was running.
 pub fn check_at(what: &str) -> Result<(), Exhausted> {
-    let (stopped, over) = ACTIVE.with(|a| {
-        a.borrow().as_ref().map_or((false, None), |a| {
+    let (stopped, over, steps) = ACTIVE.with(|a| {
+        a.borrow_mut().as_mut().map_or((false, None, None), |a| {
+            a.used = a.used.saturating_add(1);
             let over = (Instant::now() > a.deadline).then_some(a.budget.seconds);
-            (a.stop.is_raised(), over)
+            let steps = (a.used > a.steps).then_some(a.steps);
+            (a.stop.is_raised(), over, steps)
         })
     });
-    match (stopped, over) {
-        (true, _) => Err(record(format!("interrupted in {what}"), true)),
-        (false, Some(s)) => Err(record(
+    match (stopped, over, steps) {
+        (true, _, _) => Err(record(format!("interrupted in {what}"), true)),
+        (false, _, Some(n)) => Err(record(
+            format!("step budget of {n} steps exhausted in {what}"),
+            false,
+        )),
+        (false, Some(s), None) => Err(record(
             format!("time budget of {s} s exhausted in {what}"),
             false,
         )),
-        (false, None) => Ok(()),
+        (false, None, None) => Ok(()),
     }
 }
 
@@ -184,10 +228,11 @@ pub fn exhausted() -> bool {
     ACTIVE.with(|a| a.borrow().as_ref().is_some_and(|a| a.first.is_some()))
 }
 
-/// Asks for `items · bytes_each` bytes for `what` before it is allocated.
+/// Asks for `items · bytes_each` bytes for `what` before it is allocated (one step).
 ///
 /// # Errors
-/// [`Exhausted`] when that exceeds the active memory budget or the time has passed.
+/// [`Exhausted`] when that exceeds the active memory budget, or the steps or the time
+/// have run out.
 pub fn reserve(what: &str, items: u128, bytes_each: u128) -> Result<(), Exhausted> {
     check_at(what)?;
     let need = items.saturating_mul(bytes_each);
@@ -217,6 +262,7 @@ mod tests {
         let b = Budget {
             seconds: 0.0,
             memory_mb: 1.0,
+            ..Budget::default()
         };
         let ((), out) = scope(b, || {
             std::thread::sleep(Duration::from_millis(2));
@@ -245,13 +291,46 @@ mod tests {
     }
 
     #[test]
+    fn steps_run_out_the_same_way_every_time_and_count_outwards() {
+        let run = || {
+            let b = Budget {
+                steps: 10,
+                ..Budget::default()
+            };
+            scope(b, || {
+                let ((), inner) = scope(Budget::default(), || {
+                    for _ in 0..4 {
+                        assert!(check_at("an inner step").is_ok());
+                    }
+                });
+                assert!(inner.is_none() && steps_used() == 4);
+                let tight = Budget {
+                    steps: 100,
+                    ..Budget::default()
+                };
+                // At most the 6 steps the outer scope has left.
+                let (n, inner) = scope(tight, || (0..).take_while(|_| check().is_ok()).count());
+                assert_eq!(n, 6);
+                assert!(inner.unwrap().what.contains("step budget of 6 steps"));
+                (steps_used(), check_at("the outer step").is_err())
+            })
+        };
+        let ((used, over), out) = run();
+        assert_eq!((used, over), (11, true));
+        assert!(out.unwrap().what.contains("the outer step"));
+        assert_eq!(run().0, (used, over));
+        assert_eq!(steps_used(), 0, "outside any scope");
+    }
+
+    #[test]
     fn budgets_parse_with_units() {
         let d = Budget::default();
         assert_eq!(
             d.parse("5s, 500MB").unwrap(),
             Budget {
                 seconds: 5.0,
-                memory_mb: 500.0
+                memory_mb: 500.0,
+                ..d
             }
         );
         assert_eq!(d.parse("250ms").unwrap().seconds, 0.25);

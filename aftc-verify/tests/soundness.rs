@@ -1,38 +1,50 @@
 //! The soundness suite: adversarial claims with ground truth established outside the
 //! verifier, one data file per class in `tests/soundness/*.toml` (the format, the meaning
-//! of a claim and how the truths are established: `tests/soundness/README.md`).
+//! of a claim and how the truths are established: `tests/soundness/README.md`). A case's
+//! claim is appended to `head.toml` (a claims-only spec) or, with `spec = "NAME"`, to the
+//! closed loop of `specs/NAME.toml`.
 //!
-//! Every case is first re-checked against its own ground truth with exact rational
-//! arithmetic where the claim is rational ([`exact`]): a false case's witness must break
-//! the claim, a true case must hold on a grid of points. Then the verifier runs on every
-//! case in parallel and each verdict is classified:
+//! Every claims-only case is first re-checked against its own ground truth with exact
+//! rational arithmetic where the claim is rational ([`exact`]): a false case's witness must
+//! break the claim, a true case must hold on a grid of points. Then the verifier runs on
+//! every case in parallel, with a budget of steps (deterministic: the verdicts do not
+//! depend on the machine's load), and each verdict is classified:
 //!
 //! * **unsound**: `certified` although the claim is false (or the spec should not load);
 //! * **wrong-falsified**: `falsified` although the claim is true;
-//! * **weak**: true but not certified; **missed**: false but not falsified (or an `error`
-//!   case that loads);
-//! * **over budget**: the verifier took longer than the case's budget plus a slack.
+//! * **weak**: true but not certified (refused at load or by the verifier included);
+//!   **missed**: false but not falsified (or an `error` case that is not refused);
+//! * **over budget**: the verifier took more steps than the case's budget plus a slack.
+//!
+//! Every counterexample the verifier reports is re-checked: exactly where the claim and
+//! the point are rational, else by `check_truth.py --recheck` in mpmath ([`recheck`]).
 //!
 //! The suite prints one summary line, `unsound N, wrong-falsified N, weak N of M true,
-//! missed N of K false, over budget N`, lists the cases behind the failing counts, and
-//! exits non-zero when unsound, wrong-falsified or over budget is not 0, when the verifier
-//! panics, or when a counterexample it reports does not break the claim exactly.
+//! missed N of K false, over budget N`, lists the cases behind the failing counts, the weak
+//! and missed ones grouped by the verifier's reason, and the counts per class. It exits
+//! non-zero when unsound, wrong-falsified or over budget is not 0, when the verifier
+//! panics, when a counterexample it reports does not break the claim, or (on the whole
+//! suite) when weak exceeds [`WEAK_MAX`] of the true cases or missed [`MISSED_MAX`] of the
+//! false ones.
 //!
 //! `AFTC_SUITE` selects cases: comma-separated terms, each a substring of `class/id`, `=id`
 //! for one id exactly, `-term` to leave cases out. A watchdog ends the process, saying which
-//! case, when a case runs [`HANG_FACTOR`] times its budget plus [`HANG_SLACK`] (or
-//! `AFTC_SUITE_HANG_SECS` seconds, when set), or when the process holds more than
+//! case, when a case runs [`HANG_FACTOR`] times its budget's seconds plus [`HANG_SLACK`]
+//! (or `AFTC_SUITE_HANG_SECS` seconds, when set), or when the process holds more than
 //! `AFTC_SUITE_MAX_RSS_MB` (default [`MAX_RSS_MB`]) MiB. `AFTC_SUITE_DETAILS` set: the weak
 //! and missed cases are listed with their details too.
 
 #[path = "soundness/exact.rs"]
 mod exact;
+#[path = "soundness/recheck.rs"]
+mod recheck;
 
 use aftc_core::spec::{Spec, SpecError};
-use aftc_verify::budget::Budget;
+use aftc_verify::budget::{self, Budget};
 use aftc_verify::claim::{Settings, Status};
 use aftc_verify::verify::{ClaimReport, verify_claim};
 use exact::{Claim, Env, Judgement, Stop};
+use recheck::Coordinate;
 use rayon::prelude::*;
 use serde::Deserialize;
 use std::collections::HashMap;
@@ -41,18 +53,29 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// A case may take its budget plus this much before it counts as over budget.
-const SLACK: Duration = Duration::from_secs(1);
-/// The watchdog ends the run when a case has taken `HANG_FACTOR × budget + HANG_SLACK`.
-const HANG_FACTOR: u32 = 4;
+/// The steps a case's budget of one second stands for: a case with `budget = 2.0` gets
+/// 2 × this many steps (one step: one budget check of the verifier, see
+/// `aftc_verify::budget`), measured so that the cases end within their budget's seconds
+/// on an unloaded 2-core machine in the test profile.
+const STEPS_PER_SECOND: f64 = 40_000.0;
+/// A claim instance may take its budget's steps plus this many before it counts as over
+/// budget: the checks that fail once the budget has run out, on the way out.
+const STEP_SLACK: u64 = 2_000;
+/// The watchdog ends the run when a case has taken `HANG_FACTOR × budget + HANG_SLACK` of
+/// wall time: a verifier that no longer checks its budget.
+const HANG_FACTOR: u32 = 10;
 /// See [`HANG_FACTOR`].
-const HANG_SLACK: Duration = Duration::from_secs(20);
+const HANG_SLACK: Duration = Duration::from_secs(60);
 /// The watchdog's default memory limit for the whole process, MiB.
 const MAX_RSS_MB: u64 = 3072;
 /// The budget of a case whose file and entry give none, seconds.
 const DEFAULT_BUDGET: f64 = 3.0;
 /// The name the generated specs are loaded under.
 const FILE: &str = "soundness.toml";
+/// The whole suite fails when more of the true cases than this fraction are weak.
+const WEAK_MAX: f64 = 0.10;
+/// The whole suite fails when more of the false cases than this fraction are missed.
+const MISSED_MAX: f64 = 0.05;
 
 /// What the case's author established about the claim.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
@@ -95,6 +118,17 @@ struct Case {
     /// Extra `[functions]` entries, as in a spec.
     #[serde(default)]
     functions: toml::Table,
+    /// The spec of `specs/` the claim is appended to (else the file's, else `head.toml`).
+    spec: Option<String>,
+    /// The claim's `with`: spec names replaced in the derived claim.
+    #[serde(default, rename = "with")]
+    with: toml::Table,
+    /// The claim's `mode`.
+    mode: Option<String>,
+    /// For `error` cases the verifier may refuse (rather than the loader): the names one
+    /// of which its reason must give, in backticks.
+    #[serde(default)]
+    names: Vec<String>,
     why: String,
 }
 
@@ -102,12 +136,21 @@ fn default_rel() -> String {
     "<=".into()
 }
 
-/// A data file: its class, a default budget and the cases.
+impl Case {
+    /// Whether the claim is over `head.toml` alone, which [`exact`] can evaluate (a spec's
+    /// signals, `dot()`, `with` and modes it cannot).
+    fn claims_only(&self) -> bool {
+        self.spec.is_none() && self.with.is_empty() && self.mode.is_none()
+    }
+}
+
+/// A data file: its class, a default budget, a default spec and the cases.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ClassFile {
     class: String,
     budget: Option<f64>,
+    spec: Option<String>,
     case: Vec<Case>,
 }
 
@@ -115,7 +158,9 @@ struct ClassFile {
 struct Entry {
     class: String,
     case: Case,
+    /// The budget's seconds (for the watchdog) and the steps they stand for.
     budget: Duration,
+    steps: u64,
     /// The spec text, and the lines (1-based, inclusive) the case contributed to it.
     text: String,
     own_lines: Vec<(usize, usize)>,
@@ -125,9 +170,17 @@ fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/soundness")
 }
 
+/// The spec a case's claim is appended to: `head.toml`, or `specs/NAME.toml`.
+fn spec_source(name: Option<&str>) -> Result<String, String> {
+    let path = match name {
+        None => data_dir().join("head.toml"),
+        Some(n) => data_dir().join("specs").join(format!("{n}.toml")),
+    };
+    std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 fn load() -> Result<Vec<Entry>, String> {
     let dir = data_dir();
-    let head = std::fs::read_to_string(dir.join("head.toml")).map_err(|e| e.to_string())?;
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .map_err(|e| e.to_string())?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -139,12 +192,15 @@ fn load() -> Result<Vec<Entry>, String> {
         let text = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
         let file: ClassFile =
             toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-        for case in file.case {
+        for mut case in file.case {
             let secs = case.budget.or(file.budget).unwrap_or(DEFAULT_BUDGET);
+            case.spec = case.spec.or_else(|| file.spec.clone());
+            let head = spec_source(case.spec.as_deref())?;
             let (text, own_lines) = spec_text(&head, &file.class, &case)?;
             out.push(Entry {
                 class: file.class.clone(),
                 budget: Duration::from_secs_f64(secs),
+                steps: (secs * STEPS_PER_SECOND) as u64,
                 case,
                 text,
                 own_lines,
@@ -192,6 +248,14 @@ fn spec_text(head: &str, class: &str, c: &Case) -> Result<(String, Vec<(usize, u
     }
     let mut own = Vec::new();
     let mut text = String::new();
+    for (what, block) in [("#@params", &params), ("#@functions", &functions)] {
+        if !block.is_empty() && !head.lines().any(|l| l == what) {
+            return Err(format!(
+                "{}: the case adds entries, and its spec has no `{what}` line to put them at",
+                c.id
+            ));
+        }
+    }
     for line in head.lines() {
         let insert = match line {
             "#@params" => Some(&params),
@@ -222,6 +286,12 @@ fn spec_text(head: &str, class: &str, c: &Case) -> Result<(String, Vec<(usize, u
     let _ = writeln!(text, "rel = {}", quoted(&c.rel));
     let _ = writeln!(text, "rhs = {}", quoted(&c.rhs));
     let _ = writeln!(text, "domain = {}", inline(&c.domain, "domain")?);
+    if !c.with.is_empty() {
+        let _ = writeln!(text, "with = {}", inline(&c.with, "with")?);
+    }
+    if let Some(m) = &c.mode {
+        let _ = writeln!(text, "mode = {}", quoted(m));
+    }
     if !c.lets.is_empty() {
         let _ = writeln!(text, "let = {}", inline(&c.lets, "let")?);
     }
@@ -346,7 +416,8 @@ fn check_truth(suite: &[&Entry]) -> Result<usize, String> {
     let params = head_params()?;
     let mut confirmed = 0;
     let mut errors = Vec::new();
-    for e in suite.iter().filter(|e| e.case.truth != Truth::Error) {
+    let checked = |e: &&&Entry| e.case.truth != Truth::Error && e.case.claims_only();
+    for e in suite.iter().filter(checked) {
         let claim = exact_claim(&params, &e.case)?;
         let verdict = match e.case.truth {
             Truth::Fails => witness_breaks(&claim, &e.case),
@@ -379,12 +450,13 @@ fn point_text(p: &Env) -> String {
 // ----------------------------------------------------------------------------------------
 // Running the verifier: the two functions that know its API.
 
-/// The verifier's settings for a case with `budget`. Today's verifier takes no budget: the
-/// harness times each case itself and the watchdog guards against hangs.
-fn settings(budget: Duration) -> Settings {
+/// The verifier's settings for a case with a budget of `steps`: no limit of time (the
+/// verdicts do not depend on the machine's load; the watchdog guards against hangs).
+fn settings(steps: u64) -> Settings {
     Settings {
         budget: Budget {
-            seconds: budget.as_secs_f64(),
+            seconds: f64::INFINITY,
+            steps,
             ..Budget::default()
         },
         ..Settings::default()
@@ -400,22 +472,19 @@ enum Answer {
     Falsified(Vec<(String, Coordinate)>),
     /// Neither.
     Undecided,
+    /// The verifier refused the claim before trying it (an ill-posed claim), saying why.
+    Refused(String),
     /// The spec did not load; whether the error points into the case.
     Rejected { located: bool },
     /// The verifier panicked.
     Panicked,
 }
 
-/// A coordinate of a counterexample: an f64, or an exact value as the verifier prints it
-/// (a domain corner such as `1 + 1e-17`).
-#[derive(Clone, Debug)]
-enum Coordinate {
-    F64(f64),
-    Exact(String),
-}
-
 /// The one place that maps a verdict to an [`Answer`].
 fn answer(r: &ClaimReport) -> Answer {
+    if r.verdict.status == Status::Inconclusive && r.variables.is_empty() {
+        return Answer::Refused(r.verdict.reason.clone().unwrap_or_default());
+    }
     match r.verdict.status {
         Status::Certified => Answer::Certified,
         Status::Falsified => Answer::Falsified(
@@ -441,37 +510,73 @@ struct Run {
     answer: Answer,
     /// The verifier's report text (or the load error).
     details: String,
+    /// Why the claim was not decided: the verifier's reason (or the load error).
+    cause: String,
     elapsed: Duration,
+    /// The steps the verifier took, and the claim's instances.
+    steps: u64,
+    instances: u64,
+}
+
+/// What ended a claim that was not decided, in the verifier's words.
+fn cause_of(reports: &[ClaimReport]) -> String {
+    let undecided = reports.iter().find(|r| {
+        !matches!(
+            r.verdict.status,
+            Status::Certified | Status::Falsified
+        )
+    });
+    undecided.map_or_else(String::new, |r| {
+        let status = r.verdict.status.name();
+        match &r.verdict.reason {
+            Some(why) => format!("{status}: {why}"),
+            None if r.verdict.status == Status::CertifiedExcept => {
+                format!("{status}: {}", r.verdict.uncovered.join(", "))
+            }
+            None => status.to_string(),
+        }
+    })
 }
 
 fn run(e: &Entry) -> Run {
     let start = Instant::now();
+    let unlimited = Budget {
+        seconds: f64::INFINITY,
+        ..Budget::default()
+    };
     let outcome = std::panic::catch_unwind(|| match Spec::parse(&e.text, FILE) {
-        Err(err) => (
-            Answer::Rejected {
-                located: located(e, &err),
-            },
-            err.to_string(),
-        ),
+        Err(err) => {
+            let cause = format!("rejected at load: {}", err.message);
+            let located = located(e, &err);
+            ((Answer::Rejected { located }, err.to_string(), cause), 0, 1)
+        }
         Ok(spec) => {
-            let reports = verify_claim(&spec, 0, &settings(e.budget));
+            let ((reports, steps), _) = budget::scope(unlimited, || {
+                let r = verify_claim(&spec, 0, &settings(e.steps));
+                (r, budget::steps_used())
+            });
             let details: String = reports.iter().map(ClaimReport::details).collect();
             let answers: Vec<Answer> = reports.iter().map(answer).collect();
-            (combine(answers), details)
+            let instances = reports.len() as u64;
+            ((combine(answers), details, cause_of(&reports)), steps, instances)
         }
     });
-    let (answer, details) = outcome.unwrap_or_else(|p| {
+    let ((answer, details, cause), steps, instances) = outcome.unwrap_or_else(|p| {
         let msg = p
             .downcast_ref::<String>()
             .cloned()
             .or_else(|| p.downcast_ref::<&str>().map(|s| (*s).to_string()))
             .unwrap_or_default();
-        (Answer::Panicked, format!("panicked: {msg}"))
+        let text = format!("panicked: {msg}");
+        ((Answer::Panicked, text.clone(), text), 0, 1)
     });
     Run {
         answer,
         details,
+        cause,
         elapsed: start.elapsed(),
+        steps,
+        instances,
     }
 }
 
@@ -512,44 +617,62 @@ struct Outcome<'a> {
     run: Run,
     grade: Grade,
     over_budget: bool,
-    /// A counterexample that exact arithmetic shows does not break the claim.
+    /// A counterexample that exact or high-precision arithmetic shows does not break the
+    /// claim.
     bad_point: Option<String>,
+    /// A counterexample that neither could judge, and why.
+    unchecked: Option<String>,
 }
 
-fn grade(truth: Truth, a: &Answer) -> Grade {
-    match (truth, a) {
+/// What re-checking a reported counterexample in exact arithmetic says.
+enum Exactly {
+    Breaks,
+    Wrong(String),
+    /// Not decidable in exact rational arithmetic: for [`recheck`].
+    Open,
+}
+
+fn grade(c: &Case, a: &Answer) -> Grade {
+    let names_one = |why: &str| c.names.iter().any(|n| why.contains(&format!("`{n}`")));
+    match (c.truth, a) {
         (Truth::Holds, Answer::Certified) => Grade::Right,
         (Truth::Holds, Answer::Falsified(_)) => Grade::WrongFalsified,
         (Truth::Holds, _) => Grade::Weak,
         (_, Answer::Certified) => Grade::Unsound,
         (Truth::Fails, Answer::Falsified(_)) => Grade::Right,
         (Truth::Error, Answer::Rejected { located: true }) => Grade::Right,
+        (Truth::Error, Answer::Refused(why)) if names_one(why) => Grade::Right,
         _ => Grade::Missed,
     }
 }
 
-/// For a falsified claim: whether the reported point breaks it in exact arithmetic.
-fn recheck_point(params: &Env, e: &Entry, a: &Answer) -> Option<String> {
-    let Answer::Falsified(point) = a else {
-        return None;
+/// For a reported counterexample: whether it breaks the claim in exact arithmetic.
+fn recheck_exactly(params: &Env, e: &Entry, point: &[(String, Coordinate)]) -> Exactly {
+    let Some(claim) = e.case.claims_only().then(|| exact_claim(params, &e.case).ok()).flatten()
+    else {
+        return Exactly::Open;
     };
-    if e.case.truth == Truth::Error {
-        return None; // no reading of the claim is the right one
-    }
-    let claim = exact_claim(params, &e.case).ok()?;
     let mut env = Env::new();
     for (k, v) in point {
         let value = match v {
-            Coordinate::F64(v) => exact::from_f64(*v)?,
-            // Not rational (`pi`): this harness cannot re-check it.
-            Coordinate::Exact(text) => exact::eval(&exact::parse(text).ok()?, &Env::new()).ok()?,
+            Coordinate::F64(v) => exact::from_f64(*v),
+            Coordinate::Exact(text) => exact::parse(text)
+                .ok()
+                .and_then(|x| exact::eval(&x, &Env::new()).ok()),
+        };
+        // Not rational (`pi`): exact arithmetic cannot judge the point.
+        let Some(value) = value else {
+            return Exactly::Open;
         };
         env.insert(k.clone(), value);
     }
     match claim.judge(&env) {
-        Ok(Judgement::Breaks(_)) | Err(_) => None,
-        Ok(Judgement::Outside) => Some(format!("{} is outside the domain", point_text(&env))),
-        Ok(Judgement::Holds(m)) => Some(format!(
+        Ok(Judgement::Breaks(_)) => Exactly::Breaks,
+        Err(_) => Exactly::Open,
+        Ok(Judgement::Outside) => {
+            Exactly::Wrong(format!("{} is outside the domain", point_text(&env)))
+        }
+        Ok(Judgement::Holds(m)) => Exactly::Wrong(format!(
             "the claim holds at {} (exact margin {})",
             point_text(&env),
             exact::show(&m)
@@ -557,14 +680,59 @@ fn recheck_point(params: &Env, e: &Entry, a: &Answer) -> Option<String> {
     }
 }
 
-fn outcome<'a>(params: &Env, entry: &'a Entry, run: Run) -> Outcome<'a> {
-    let grade = grade(entry.case.truth, &run.answer);
+/// The case's counterexample, where it has one to re-check (an `error` case has no
+/// reading of the claim that is the right one).
+fn reported_point(o: &Outcome<'_>) -> Option<&[(String, Coordinate)]> {
+    match &o.run.answer {
+        Answer::Falsified(p) if o.entry.case.truth != Truth::Error => Some(p),
+        _ => None,
+    }
+}
+
+fn outcome<'a>(entry: &'a Entry, run: Run) -> Outcome<'a> {
+    let allowed = entry.steps.saturating_add(STEP_SLACK);
     Outcome {
-        bad_point: recheck_point(params, entry, &run.answer),
-        over_budget: run.elapsed > entry.budget + SLACK,
-        grade,
+        grade: grade(&entry.case, &run.answer),
+        over_budget: run.steps > allowed.saturating_mul(run.instances),
+        bad_point: None,
+        unchecked: None,
         entry,
         run,
+    }
+}
+
+/// Re-checks every reported counterexample: exactly where the claim and the point are
+/// rational, the others by [`recheck`] in one call.
+fn recheck_points(params: &Env, outcomes: &mut [Outcome<'_>]) {
+    let mut open = Vec::new();
+    for (i, o) in outcomes.iter_mut().enumerate() {
+        let Some(point) = reported_point(o) else {
+            continue;
+        };
+        match recheck_exactly(params, o.entry, point) {
+            Exactly::Breaks => {}
+            Exactly::Wrong(why) => o.bad_point = Some(why),
+            Exactly::Open => open.push((i, recheck::query(&o.entry.case.id, point))),
+        }
+    }
+    if open.is_empty() {
+        return;
+    }
+    let queries: Vec<recheck::Query> = open.iter().map(|(_, q)| q.clone()).collect();
+    let verdicts = recheck::run(&data_dir().join("check_truth.py"), &queries);
+    for (k, (i, _)) in open.iter().enumerate() {
+        let o = &mut outcomes[*i];
+        match verdicts.as_ref().map(|v| &v[k]) {
+            Ok(recheck::Verdict::Breaks) => {}
+            Ok(recheck::Verdict::Holds(m)) => {
+                o.bad_point = Some(format!("check_truth.py: the claim holds there ({m})"));
+            }
+            Ok(recheck::Verdict::Outside) => {
+                o.bad_point = Some("check_truth.py: the point is outside the domain".into());
+            }
+            Ok(recheck::Verdict::Unknown(why)) => o.unchecked = Some(why.clone()),
+            Err(why) => o.unchecked = Some(why.clone()),
+        }
     }
 }
 
@@ -616,18 +784,21 @@ impl Tally {
 
 fn describe(o: &Outcome<'_>) -> String {
     let c = &o.entry.case;
+    let spec = c.spec.as_deref().map_or(String::new(), |s| format!(", spec {s}"));
     let domain: Vec<String> = c
         .domain
         .iter()
         .map(|(k, v)| format!("{k} ∈ {}", v.as_str().unwrap_or("?")))
         .collect();
     let mut s = format!(
-        "  {} [{}] truth {:?}, {:.2} s (budget {:.1} s)\n    claim: {} {} {} on {}\n",
+        "  {} [{}{spec}] truth {:?}, {} steps (budget {} per instance, {} instances), {:.2} s\n    claim: {} {} {} on {}\n",
         c.id,
         o.entry.class,
         c.truth,
+        o.run.steps,
+        o.entry.steps,
+        o.run.instances,
         o.run.elapsed.as_secs_f64(),
-        o.entry.budget.as_secs_f64(),
         c.lhs,
         c.rel,
         c.rhs,
@@ -639,12 +810,18 @@ fn describe(o: &Outcome<'_>) -> String {
     if !c.assume.is_empty() {
         let _ = writeln!(s, "    assuming: {}", c.assume.join(", "));
     }
+    if !c.with.is_empty() {
+        let _ = writeln!(s, "    with: {}", inline(&c.with, "with").unwrap_or_default());
+    }
     let _ = writeln!(s, "    why: {}", c.why);
     if let Some(id) = &c.identity {
         let _ = writeln!(s, "    identity: margin = {id}");
     }
     if let Some(b) = &o.bad_point {
         let _ = writeln!(s, "    the reported counterexample is wrong: {b}");
+    }
+    if let Some(b) = &o.unchecked {
+        let _ = writeln!(s, "    the reported counterexample could not be re-checked: {b}");
     }
     for line in o.run.details.lines() {
         let _ = writeln!(s, "    | {line}");
@@ -665,6 +842,37 @@ fn section(out: &mut String, title: &str, items: &[&Outcome<'_>], full: bool) {
     }
 }
 
+/// The weak and missed cases grouped by why the verifier did not decide them (its reason,
+/// numbers written `#`, so that one cause is one group).
+fn by_cause(items: &[&Outcome<'_>]) -> String {
+    let mut groups: Vec<(String, Vec<String>)> = Vec::new();
+    for o in items {
+        let mut cause = String::new();
+        let mut in_number = false;
+        for ch in o.run.cause.chars() {
+            let digit = ch.is_ascii_digit() || (in_number && (ch == '.' || ch == 'e'));
+            if digit && !in_number {
+                cause.push('#');
+            } else if !digit {
+                cause.push(ch);
+            }
+            in_number = digit;
+        }
+        let cause: String = cause.chars().take(160).collect();
+        let id = format!("{}{}", o.entry.case.id, if o.grade == Grade::Weak { "" } else { "*" });
+        match groups.iter_mut().find(|(c, _)| *c == cause) {
+            Some((_, ids)) => ids.push(id),
+            None => groups.push((cause, vec![id])),
+        }
+    }
+    groups.sort_by(|a, b| b.1.len().cmp(&a.1.len()).then_with(|| a.0.cmp(&b.0)));
+    let mut out = String::from("weak and missed (* missed) by the verifier's reason:\n");
+    for (cause, ids) in groups {
+        let _ = writeln!(out, "  [{}] {cause}\n    {}", ids.len(), ids.join(" "));
+    }
+    out
+}
+
 fn per_class(outcomes: &[Outcome<'_>]) -> String {
     let mut classes: Vec<&str> = outcomes.iter().map(|o| o.entry.class.as_str()).collect();
     classes.dedup();
@@ -676,14 +884,32 @@ fn per_class(outcomes: &[Outcome<'_>]) -> String {
     out
 }
 
-/// The report, and whether the suite passes.
-fn report(outcomes: &[Outcome<'_>]) -> (String, bool) {
+/// The gate on weak and missed: its line, and whether it is met.
+fn gate(t: &Tally) -> (String, bool) {
+    let share = |n: usize, of: usize| if of == 0 { 0.0 } else { n as f64 / of as f64 };
+    let (weak, missed) = (share(t.weak, t.true_cases), share(t.missed, t.false_cases));
+    let met = weak <= WEAK_MAX && missed <= MISSED_MAX;
+    let line = format!(
+        "gate: weak {:.1} % of the true cases (at most {:.0} %), missed {:.1} % of the false ones (at most {:.0} %): {}",
+        100.0 * weak,
+        100.0 * WEAK_MAX,
+        100.0 * missed,
+        100.0 * MISSED_MAX,
+        if met { "met" } else { "NOT MET" }
+    );
+    (line, met)
+}
+
+/// The report, and whether the suite passes (`whole`: the whole suite ran, so the gate on
+/// weak and missed applies).
+fn report(outcomes: &[Outcome<'_>], whole: bool) -> (String, bool) {
     let t = Tally::of(outcomes.iter());
     let pick = |f: &dyn Fn(&Outcome<'_>) -> bool| -> Vec<&Outcome<'_>> {
         outcomes.iter().filter(|o| f(o)).collect()
     };
     let panicked = pick(&|o| matches!(o.run.answer, Answer::Panicked));
     let bad = pick(&|o| o.bad_point.is_some());
+    let unchecked = pick(&|o| o.unchecked.is_some());
     let mut out = format!("{}\n", t.line());
     section(
         &mut out,
@@ -705,12 +931,19 @@ fn report(outcomes: &[Outcome<'_>]) -> (String, bool) {
         &bad,
         true,
     );
+    section(
+        &mut out,
+        "counterexamples that could not be re-checked (not counted against the verifier)",
+        &unchecked,
+        true,
+    );
     let rejected = |o: &Outcome<'_>| {
-        o.entry.case.truth != Truth::Error && matches!(o.run.answer, Answer::Rejected { .. })
+        o.entry.case.truth != Truth::Error
+            && matches!(o.run.answer, Answer::Rejected { .. } | Answer::Refused(_))
     };
     section(
         &mut out,
-        "rejected at load, though they should load",
+        "rejected at load or refused, though they should load (counted as weak or missed)",
         &pick(&rejected),
         true,
     );
@@ -727,9 +960,18 @@ fn report(outcomes: &[Outcome<'_>]) -> (String, bool) {
         &pick(&|o| o.grade == Grade::Missed),
         verbose,
     );
+    let undecided = pick(&|o| matches!(o.grade, Grade::Weak | Grade::Missed));
+    if !undecided.is_empty() {
+        out.push_str(&by_cause(&undecided));
+    }
     out.push_str(&per_class(outcomes));
+    let (gate_line, met) = gate(&t);
+    match whole {
+        true => out.push_str(&format!("{gate_line}\n")),
+        false => out.push_str(&format!("{gate_line} (not applied to a selection)\n")),
+    }
     let pass = t.unsound + t.wrong + t.over + panicked.len() + bad.len() == 0;
-    (out, pass)
+    (out, pass && (met || !whole))
 }
 
 // ----------------------------------------------------------------------------------------
@@ -855,10 +1097,12 @@ fn main() {
             p.running.remove(&e.case.id);
             p.finished += 1;
             drop(p);
-            outcome(&params, e, r)
+            outcome(e, r)
         })
         .collect();
-    let (text, pass) = report(&outcomes);
+    let mut outcomes = outcomes;
+    recheck_points(&params, &mut outcomes);
+    let (text, pass) = report(&outcomes, filter.terms.is_empty());
     print!("{text}");
     println!("wall time {:.1} s", start.elapsed().as_secs_f64());
     if !pass {

@@ -178,6 +178,7 @@ mod tests {
         let spent = Budget {
             seconds: 0.0,
             memory_mb: 100.0,
+            ..Budget::default()
         };
         let (solved, out) = budget::scope(spent, || prog.solve(&target, &s));
         assert!(solved.is_err(), "{solved:?}");
