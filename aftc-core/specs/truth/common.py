@@ -107,7 +107,8 @@ class Toml:
             elif n in getattr(self, "params", {}):
                 names[n] = self.params[n]
             elif n in getattr(self, "defs", {}) and n not in keep:
-                names[n] = self.signal(n, keep)
+                over = {k: v for k, v in local.items() if k in self.defs}
+                names[n] = self.signal(n, keep, over)
             else:
                 names[n] = sym(n)
         return parse_expr(text, local_dict=names, transformations=TRANSFORMS)
@@ -122,10 +123,13 @@ class Toml:
 
         return call
 
-    def signal(self, name, keep=()):
-        key = (name, tuple(keep))
+    def signal(self, name, keep=(), over=None):
+        """The signal `name` inlined; `over`: signals that stand as variables of their own
+        (a claim's domain variables named like them)."""
+        over = over or {}
+        key = (name, tuple(keep), tuple(sorted(over)))
         if key not in self.cache:
-            self.cache[key] = self.parse(self.defs[name], {}, keep)
+            self.cache[key] = self.parse(self.defs[name], dict(over), keep)
         return self.cache[key]
 
     def expr(self, name):
@@ -220,9 +224,16 @@ class Claim:
         self.rel = entry.get("rel", "<=")
         local = {}
         self.domain = {}
+        names = set(entry["domain"]) | {"t"}
+        self.free_signals = set()
         for k in entry["domain"]:
             if k not in spec.defs:
                 local[k] = sym(k)
+            elif not {str(x) for x in spec.expr(k).free_symbols} <= names:
+                # a domain variable named like a signal whose coordinates the domain does
+                # not have: it stands for the signal's values, a variable of its own
+                local[k] = sym(k)
+                self.free_signals.add(k)
         for k, v in entry["domain"].items():
             self.domain[k] = parse_interval(v, lambda s: spec.parse(s, local))
         for k, v in entry.get("let", {}).items():
@@ -342,7 +353,8 @@ class Truth:
         """Whether `p` lies in the claim's domain (every entry, links evaluated) and
         satisfies its assumptions."""
         for k, iv in c.domain.items():
-            e = c.spec.expr(k) if k in c.spec.defs else sym(k)
+            linked = k in c.spec.defs and k not in c.free_signals
+            e = c.spec.expr(k) if linked else sym(k)
             v = num(e, p)
             if v is None:
                 return False
@@ -539,7 +551,9 @@ def is_zero(e, concrete=None):
 
 
 def trig_zero(e):
-    """`e` is 0 once sin/cos of multiple angles are expanded and sin² + cos² = 1 used."""
+    """`e` is 0 once tan is written sin/cos, sin/cos of multiple angles are expanded and
+    sin² + cos² = 1 used."""
+    e = e.replace(sp.tan, lambda a: sp.sin(a) / sp.cos(a))
     e = sp.expand_trig(e)
     pairs = {}
     for f in e.atoms(sp.sin, sp.cos):

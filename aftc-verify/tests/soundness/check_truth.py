@@ -895,14 +895,20 @@ def judge(case, given, prefer_links=True):
     except Undefined as u:
         return "undefined", str(u)
     except RuntimeError:
-        # The margin shrinks with the precision: it may be exactly 0 (sin(pi), sqrt(2)^2 - 2).
-        return "sympy", symbolic_margin(case, given)
+        # The margin shrinks with the precision: it may be exactly 0 (sin(pi), sqrt(2)^2 - 2);
+        # or it grows: a pole hit exactly (tan(pi/2)).
+        try:
+            return "sympy", symbolic_margin(case, given)
+        except Undefined as u:
+            return "undefined", str(u)
 
 
 def symbolic_margin(case, given):
     """The margin at the point when sympy proves it 0, else an error."""
     subs = {real(v): Symbolic(case).of(e) for v, e in given.items()}
     m = sympy.simplify(case.sym.margin().subs(subs))
+    if m.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
+        raise Undefined(f"the margin at the point is {m}: a pole")
     if m != 0:
         raise RuntimeError(f"the margin at the point is not settled: {m}")
     return m
@@ -988,14 +994,20 @@ def check_true(case, rng, n):
             raise AssertionError(f"undefined at {point}: {u}")
         tried += 1
         if worst is None or m < worst[0]:
-            worst = (m, point)
+            worst = (m, point, env)
     if tried == 0:
         raise AssertionError(f"none of {n} samples lies in the domain")
-    m, point = worst
+    m, point, env = worst
     tol = mpf(10) ** -40
     if m < -tol or (case.strict() and m == 0):
-        # Re-evaluate at high precision before calling it a violation.
-        m2 = settled(lambda: case.margin_at(point, Evaluator(False)), shrinking_is_zero=True)
+        # Re-evaluate at high precision before calling it a violation, the linked
+        # coordinates computed again at that precision (an identity on a link holds on the
+        # exact link only, and near a barrier the 60-digit link is not close enough).
+        def margin():
+            ev = Evaluator(False)
+            return case.margin_at(case.resolve(env, ev, rng), ev)
+
+        m2 = settled(margin, shrinking_is_zero=True)
         if m2 < 0 or (case.strict() and m2 == 0):
             raise AssertionError(f"a sample breaks the claim: margin {m2} at {point}")
 
