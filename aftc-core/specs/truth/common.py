@@ -64,7 +64,8 @@ def sym(name):
 class Toml:
     """The spec's TOML read by sympy: parameters, functions, signals, states, outputs."""
 
-    def __init__(self, path, mode=None):
+    def __init__(self, path, mode=None, leader_rates=None):
+        self.leader_rates = leader_rates or {}
         self.data = tomllib.loads(Path(path).read_text())
         d = self.data
         overrides = d.get("modes", {}).get(mode, {}) if mode else {}
@@ -137,8 +138,11 @@ class Toml:
         return self.signal(name)
 
     def rates(self, keep=()):
-        """Every state's rate (outputs in `keep` left as symbols)."""
-        return {sym(k): self.parse(v, {}, keep) for k, v in self.states.items()}
+        """Every state's rate (outputs in `keep` left as symbols), and the rates of the
+        leader's inputs that the truth script gives (`leader_rates`, formulas)."""
+        out = {sym(k): self.parse(v, {}, keep) for k, v in self.states.items()}
+        out.update({sym(k): self.parse(v, {}, keep) for k, v in self.leader_rates.items()})
+        return out
 
     def claims(self):
         return self.data.get("claims", [])
@@ -273,9 +277,11 @@ class Claim:
 class Truth:
     """The truth of one spec's claims, decided by hand-written sympy and checked samples."""
 
-    def __init__(self, spec_file, seed=2024):
+    def __init__(self, spec_file, seed=2024, leader_rates=None):
+        """`leader_rates`: the rates of what the plant reads of the reference or leader
+        (name -> formula), which `dot()` goes through."""
         self.path = SPECS / spec_file
-        self.spec = Toml(self.path)
+        self.spec = Toml(self.path, leader_rates=leader_rates)
         self.rng = random.Random(seed)
         self.t0 = time.perf_counter()
         self.results = []
@@ -286,7 +292,7 @@ class Truth:
         for c in self.spec.claims():
             mode = c.get("mode")
             if mode not in self.modes:
-                self.modes[mode] = Toml(self.path, mode)
+                self.modes[mode] = Toml(self.path, mode, leader_rates)
             self.claims[c["name"]] = Claim(self.modes[mode], c)
 
     # --- the model ----------------------------------------------------------------------

@@ -6,7 +6,8 @@ import sympy as sp
 
 from common import Truth, sym, dot
 
-T = Truth("kanayama1990.toml")
+T = Truth("kanayama1990.toml", leader_rates={
+    "x_r": "v_r*cos(theta_r)", "y_r": "v_r*sin(theta_r)", "theta_r": "omega_r"})
 x, y, th, xr, yr, thr, vr, wr = (sym(n) for n in ("x", "y", "theta", "x_r", "y_r", "theta_r", "v_r", "omega_r"))
 Kx, Ky, Kt, xe_, the_ = (sym(n) for n in ("K_x", "K_y", "K_theta", "x_e", "theta_e"))
 ye_ = sym("y_e")
