@@ -1013,7 +1013,13 @@ def check_true(case, rng, n):
 
 
 def check_error(case):
-    if case.raw.get("with") and case.model.with_cycle() is None:
+    """An error case with `with` is one of: a `with` that names nothing of the spec (the
+    model does not build), one that replaces a variable of the claim's domain, or one whose
+    substitutions never end (a cycle)."""
+    w = case.raw.get("with", {})
+    if not w or case.model is None or set(w) & set(case.raw.get("domain", {})):
+        return
+    if case.model.with_cycle() is None:
         raise AssertionError("an error case with `with` whose substitutions end")
 
 
