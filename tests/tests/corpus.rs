@@ -277,6 +277,11 @@ fn claims_meet_their_truth(name: &str) {
             .find(|(s, c, _)| *s == name && *c == r.name)
             .map(|g| g.2);
         let found = r.verdict.status.name();
+        // One row of the corpus' status table (`--nocapture` shows them).
+        println!(
+            "| {name} | {} | {} | {found} | {:.0} |",
+            r.name, r.expect, r.millis
+        );
         match (miss(r), gap) {
             (Some(m @ ("unsound" | "wrong-falsified")), _) => {
                 wrong.push(format!("{m}: {}\n{}", r.line(), r.details()));
