@@ -44,8 +44,8 @@ use aftc_verify::budget::{self, Budget};
 use aftc_verify::claim::{Settings, Status};
 use aftc_verify::verify::{ClaimReport, verify_claim};
 use exact::{Claim, Env, Judgement, Stop};
-use recheck::Coordinate;
 use rayon::prelude::*;
+use recheck::Coordinate;
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -520,12 +520,9 @@ struct Run {
 
 /// What ended a claim that was not decided, in the verifier's words.
 fn cause_of(reports: &[ClaimReport]) -> String {
-    let undecided = reports.iter().find(|r| {
-        !matches!(
-            r.verdict.status,
-            Status::Certified | Status::Falsified
-        )
-    });
+    let undecided = reports
+        .iter()
+        .find(|r| !matches!(r.verdict.status, Status::Certified | Status::Falsified));
     undecided.map_or_else(String::new, |r| {
         let status = r.verdict.status.name();
         match &r.verdict.reason {
@@ -558,7 +555,11 @@ fn run(e: &Entry) -> Run {
             let details: String = reports.iter().map(ClaimReport::details).collect();
             let answers: Vec<Answer> = reports.iter().map(answer).collect();
             let instances = reports.len() as u64;
-            ((combine(answers), details, cause_of(&reports)), steps, instances)
+            (
+                (combine(answers), details, cause_of(&reports)),
+                steps,
+                instances,
+            )
         }
     });
     let ((answer, details, cause), steps, instances) = outcome.unwrap_or_else(|p| {
@@ -648,7 +649,11 @@ fn grade(c: &Case, a: &Answer) -> Grade {
 
 /// For a reported counterexample: whether it breaks the claim in exact arithmetic.
 fn recheck_exactly(params: &Env, e: &Entry, point: &[(String, Coordinate)]) -> Exactly {
-    let Some(claim) = e.case.claims_only().then(|| exact_claim(params, &e.case).ok()).flatten()
+    let Some(claim) = e
+        .case
+        .claims_only()
+        .then(|| exact_claim(params, &e.case).ok())
+        .flatten()
     else {
         return Exactly::Open;
     };
@@ -784,7 +789,10 @@ impl Tally {
 
 fn describe(o: &Outcome<'_>) -> String {
     let c = &o.entry.case;
-    let spec = c.spec.as_deref().map_or(String::new(), |s| format!(", spec {s}"));
+    let spec = c
+        .spec
+        .as_deref()
+        .map_or(String::new(), |s| format!(", spec {s}"));
     let domain: Vec<String> = c
         .domain
         .iter()
@@ -811,7 +819,11 @@ fn describe(o: &Outcome<'_>) -> String {
         let _ = writeln!(s, "    assuming: {}", c.assume.join(", "));
     }
     if !c.with.is_empty() {
-        let _ = writeln!(s, "    with: {}", inline(&c.with, "with").unwrap_or_default());
+        let _ = writeln!(
+            s,
+            "    with: {}",
+            inline(&c.with, "with").unwrap_or_default()
+        );
     }
     let _ = writeln!(s, "    why: {}", c.why);
     if let Some(id) = &c.identity {
@@ -821,7 +833,10 @@ fn describe(o: &Outcome<'_>) -> String {
         let _ = writeln!(s, "    the reported counterexample is wrong: {b}");
     }
     if let Some(b) = &o.unchecked {
-        let _ = writeln!(s, "    the reported counterexample could not be re-checked: {b}");
+        let _ = writeln!(
+            s,
+            "    the reported counterexample could not be re-checked: {b}"
+        );
     }
     for line in o.run.details.lines() {
         let _ = writeln!(s, "    | {line}");
@@ -859,7 +874,11 @@ fn by_cause(items: &[&Outcome<'_>]) -> String {
             in_number = digit;
         }
         let cause: String = cause.chars().take(160).collect();
-        let id = format!("{}{}", o.entry.case.id, if o.grade == Grade::Weak { "" } else { "*" });
+        let id = format!(
+            "{}{}",
+            o.entry.case.id,
+            if o.grade == Grade::Weak { "" } else { "*" }
+        );
         match groups.iter_mut().find(|(c, _)| *c == cause) {
             Some((_, ids)) => ids.push(id),
             None => groups.push((cause, vec![id])),

@@ -49,11 +49,7 @@ const GAPS: &[(&str, &str, &str)] = &[
         "main inequality: dV/dt <= -2 k V",
         "inconclusive",
     ),
-    (
-        "bechlioulis2008",
-        "lemma: eps^2 >= xi^2",
-        "inconclusive",
-    ),
+    ("bechlioulis2008", "lemma: eps^2 >= xi^2", "inconclusive"),
     (
         "bechlioulis2008",
         "lemma: the transformation keeps the error inside the funnel",
@@ -89,11 +85,7 @@ const GAPS: &[(&str, &str, &str)] = &[
         "main inequality: dV/dt <= |w| F_b/(psi (1 - w^2)) - g_lo w^2/(1 - w^2)^2",
         "inconclusive",
     ),
-    (
-        "ilchmann2002",
-        "lemma: V >= w^2/2",
-        "inconclusive",
-    ),
+    ("ilchmann2002", "lemma: V >= w^2/2", "inconclusive"),
     (
         "ilchmann2002",
         "lemma: V <= w^2/(2 (1 - w^2))",
@@ -134,11 +126,7 @@ const GAPS: &[(&str, &str, &str)] = &[
         "tan-type barrier <= (z^2/2) sec^2(pi z^2/(2k^2))",
         "inconclusive",
     ),
-    (
-        "jin2013",
-        "tan(th) >= th on [0, pi/2)",
-        "certified-except",
-    ),
+    ("jin2013", "tan(th) >= th on [0, pi/2)", "certified-except"),
     (
         "swaroop2000",
         "main inequality: dV/dt <= -(K1-1) S1^2 - (K2-1/2) S2^2 - (1/tau - 1/2 - M^2/2) y^2 + 1/2",
@@ -194,21 +182,13 @@ const GAPS: &[(&str, &str, &str)] = &[
         "-ln(1 - s) <= s/(1 - s) with s = z^2/k^2",
         "inconclusive",
     ),
-    (
-        "tee2011",
-        "sqrt(a^2 + b^2 + beta) + a >= 0",
-        "inconclusive",
-    ),
+    ("tee2011", "sqrt(a^2 + b^2 + beta) + a >= 0", "inconclusive"),
     (
         "tee2011",
         "kbar_1 + dk_q/dt / k_q > 0 along the spec's constraint",
         "inconclusive",
     ),
-    (
-        "tee2012",
-        "lemma: V1 >= z1^2/2",
-        "inconclusive",
-    ),
+    ("tee2012", "lemma: V1 >= z1^2/2", "inconclusive"),
 ];
 
 /// The spec `aftc-core/specs/{name}.toml`.
@@ -234,13 +214,20 @@ fn simulates(name: &str, generated: &(dyn Model + Sync)) {
     assert_eq!(generated.fingerprint(), interp.fingerprint(), "{name}");
     let (g, i) = (scenario(&spec, generated), scenario(&spec, &interp));
     assert!(g.stop.is_none(), "{name}: {:?}", g.stop);
-    assert!((g.t - spec.simulation.t_end).abs() < 1e-9, "{name}: stopped at {}", g.t);
+    assert!(
+        (g.t - spec.simulation.t_end).abs() < 1e-9,
+        "{name}: stopped at {}",
+        g.t
+    );
     for signal in &spec.simulation.trace {
         let col = format!("{signal}_1");
         let (a, b) = (g.trace.column(&col).unwrap(), i.trace.column(&col).unwrap());
         for (k, (x, y)) in a.iter().zip(&b).enumerate() {
             let tol = 1e-9 * x.abs().max(1.0);
-            assert!((x - y).abs() <= tol, "{name} {col}[{k}]: generated {x}, interpreted {y}");
+            assert!(
+                (x - y).abs() <= tol,
+                "{name} {col}[{k}]: generated {x}, interpreted {y}"
+            );
         }
     }
 }
