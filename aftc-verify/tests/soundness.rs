@@ -687,7 +687,7 @@ fn recheck_exactly(params: &Env, e: &Entry, point: &[(String, Coordinate)]) -> E
 
 /// The case's counterexample, where it has one to re-check (an `error` case has no
 /// reading of the claim that is the right one).
-fn reported_point(o: &Outcome<'_>) -> Option<&[(String, Coordinate)]> {
+fn reported_point<'o>(o: &'o Outcome<'_>) -> Option<&'o [(String, Coordinate)]> {
     match &o.run.answer {
         Answer::Falsified(p) if o.entry.case.truth != Truth::Error => Some(p),
         _ => None,
