@@ -45,6 +45,6 @@ T.decide("lemma: the transformation keeps the error inside the funnel", sp.Abs(r
 T.decide("main inequality with twice the rate: dV/dt <= -4 k V (false)", dV, -4 * k * V, box,
          how="fails", witness={"t": 0, "x": R(1, 2)})
 r_s, _ = loop(ff=0)
-T.decide("main inequality without rho' xi fed forward (mode static, false)", dot(V, r_s),
+T.decide("main inequality without rho' xi fed forward (mode frozen, false)", dot(V, r_s),
          -2 * k * V, box, how="fails", witness={"t": 0, "x": R(1, 2)})
 T.finish()

@@ -111,7 +111,7 @@ T.decide("sqrt(a^2 + b^2 + beta) + a >= 0", -(sp.sqrt(a**2 + b**2 + bb) + a), 0,
 T.decide("first step without the cross term (false)", dV1, -kap1 * z1**2 * mu, box3,
          how="fails", realize=real, concrete=conc)
 r_static, a_static, _, V1s, _, _ = loop(tv=0)
-T.decide("first step without kbar_1 in alpha1 (mode static, false)",
+T.decide("first step without kbar_1 in alpha1 (mode frozen, false)",
          dot(V1s, r_static).subs(x2, a_static), -kap1 * z1**2 * mu, box2, how="fails",
          realize=real)
 T.decide("second step with twice the gain kap_1 (false)", dV2,
