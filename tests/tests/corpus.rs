@@ -39,16 +39,6 @@ const STEPS: u64 = 400_000;
 /// The claims whose verdict does not meet their truth today: `(spec, claim name, verdict)`.
 /// Each is a true claim the verifier does not certify, or a false one it does not falsify.
 const GAPS: &[(&str, &str, &str)] = &[
-    (
-        "bechlioulis2008",
-        "dV/dt = -k eps^2 along the closed loop (an identity, stated as <=)",
-        "inconclusive",
-    ),
-    (
-        "bechlioulis2008",
-        "main inequality: dV/dt <= -2 k V",
-        "inconclusive",
-    ),
     ("bechlioulis2008", "lemma: eps^2 >= xi^2", "inconclusive"),
     (
         "bechlioulis2008",
@@ -56,8 +46,8 @@ const GAPS: &[(&str, &str, &str)] = &[
         "inconclusive",
     ),
     (
-        "bechlioulis2014",
-        "dV/dt along the closed loop, as derived",
+        "ilchmann2002",
+        "main inequality: dV/dt <= |w| F_b/(psi (1 - w^2)) - g_lo w^2/(1 - w^2)^2",
         "inconclusive",
     ),
     (
@@ -73,22 +63,6 @@ const GAPS: &[(&str, &str, &str)] = &[
     (
         "bechlioulis2014",
         "lemma: eps^2 >= 4 xi^2 (V >= 2 xi^2)",
-        "inconclusive",
-    ),
-    (
-        "ilchmann2002",
-        "dV/dt along the closed loop, as derived",
-        "inconclusive",
-    ),
-    (
-        "ilchmann2002",
-        "main inequality: dV/dt <= |w| F_b/(psi (1 - w^2)) - g_lo w^2/(1 - w^2)^2",
-        "inconclusive",
-    ),
-    ("ilchmann2002", "lemma: V >= w^2/2", "inconclusive"),
-    (
-        "ilchmann2002",
-        "lemma: V <= w^2/(2 (1 - w^2))",
         "inconclusive",
     ),
     (
@@ -155,37 +129,6 @@ const GAPS: &[(&str, &str, &str)] = &[
     (
         "tee2011",
         "exponential rate: dV2/dt <= -2 min(kap_1, kap_2) V2",
-        "inconclusive",
-    ),
-    (
-        "tee2011",
-        "the barrier keeps the output inside the time-varying constraint",
-        "inconclusive",
-    ),
-    (
-        "tee2011",
-        "ln(k^2/(k^2 - z^2)) <= z^2/(k^2 - z^2)",
-        "inconclusive",
-    ),
-    (
-        "tee2011",
-        "the same with <, on the whole interval",
-        "inconclusive",
-    ),
-    (
-        "tee2011",
-        "the same with <, away from z = 0",
-        "inconclusive",
-    ),
-    (
-        "tee2011",
-        "-ln(1 - s) <= s/(1 - s) with s = z^2/k^2",
-        "inconclusive",
-    ),
-    ("tee2011", "sqrt(a^2 + b^2 + beta) + a >= 0", "inconclusive"),
-    (
-        "tee2011",
-        "kbar_1 + dk_q/dt / k_q > 0 along the spec's constraint",
         "inconclusive",
     ),
     ("tee2012", "lemma: V1 >= z1^2/2", "inconclusive"),
