@@ -13,7 +13,9 @@
 //!   spec. Each calls `aftc_verify::verify::check_claim`: a claim marked
 //!   `expect = "holds"` fails its test unless it is certified (or sampled where the claim
 //!   says that is enough); `expect = "fails"` needs a counterexample. The failure message is
-//!   the report line with the counterexample.
+//!   the report line with the counterexample. It adds one `#[test]` per `[[theorems]]`
+//!   entry too (`theorem_<name>`), which calls `aftc_verify::theorem::check_theorem`: the
+//!   theorem's whole chain checked, failing unless the verdict meets its `expect`.
 //!
 //! ```text
 //! aftc_macros::controller!("specs/li2023.toml");
@@ -74,7 +76,8 @@ pub fn controller(input: TokenStream) -> TokenStream {
 }
 
 /// A test name for claim `k` with equation number `eq`: `claim_44`, `claim_tanh_fact`, …
-fn test_name(eq: &str, k: usize, taken: &mut Vec<String>) -> proc_macro2::Ident {
+/// (`prefix` is `claim` or `theorem`).
+fn test_name(prefix: &str, eq: &str, k: usize, taken: &mut Vec<String>) -> proc_macro2::Ident {
     let mut base: String = eq
         .chars()
         .map(|c| {
@@ -85,8 +88,11 @@ fn test_name(eq: &str, k: usize, taken: &mut Vec<String>) -> proc_macro2::Ident 
             }
         })
         .collect();
+    while base.contains("__") {
+        base = base.replace("__", "_");
+    }
     base = base.trim_matches('_').to_string();
-    let mut name = format!("claim_{base}");
+    let mut name = format!("{prefix}_{base}");
     if taken.contains(&name) {
         name = format!("{name}_{k}");
     }
@@ -100,7 +106,7 @@ fn expand_certify(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> 
     let file = LitStr::new(&lit.value(), Span::call_site());
     let mut taken = Vec::new();
     let tests = spec.claims.iter().enumerate().map(|(k, c)| {
-        let name = test_name(&c.eq, k, &mut taken);
+        let name = test_name("claim", &c.eq, k, &mut taken);
         let doc = format!(" ({}) {}: `{}`", c.eq, c.name, c.text);
         quote::quote! {
             #[doc = #doc]
@@ -113,7 +119,22 @@ fn expand_certify(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> 
             }
         }
     });
-    Ok(quote::quote! { #(#tests)* })
+    let tests: Vec<proc_macro2::TokenStream> = tests.collect();
+    let theorems = spec.theorems.iter().enumerate().map(|(k, t)| {
+        let name = test_name("theorem", &t.name, k, &mut taken);
+        let doc = format!(" {}: `{}`, its whole proof checked", t.name, t.base.text);
+        quote::quote! {
+            #[doc = #doc]
+            #[test]
+            fn #name() {
+                match ::aftc_verify::theorem::check_theorem(include_str!(#abs), #file, #k) {
+                    Ok(report) => eprintln!("{report}"),
+                    Err(message) => panic!("{message}"),
+                }
+            }
+        }
+    });
+    Ok(quote::quote! { #(#tests)* #(#theorems)* })
 }
 
 /// Expands into one `#[test]` per claim of a spec file (see the crate docs).

@@ -10,7 +10,8 @@
 //! the verdict does not meet the claim's `expect`.
 
 use crate::claim::{self, Problem, Settings, Status, Verdict};
-use aftc_core::spec::{Claim, Enough, Expect, Spec};
+use crate::theorem::{self, TheoremReport};
+use aftc_core::spec::{Claim, Enough, Expect, Spec, Theorem};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -63,6 +64,8 @@ pub struct SpecReport {
     pub spec: String,
     /// One report per claim instance.
     pub claims: Vec<ClaimReport>,
+    /// One report per theorem instance, when theorems were asked for (see [`run_cli`]).
+    pub theorems: Vec<TheoremReport>,
     /// The selected claims that were not run because the run was interrupted (`(eq) name`;
     /// empty when it was not).
     pub not_run: Vec<String>,
@@ -249,10 +252,43 @@ pub fn verify_spec(
     SpecReport {
         spec: spec.name.clone(),
         claims: per_claim.into_iter().flatten().flatten().collect(),
+        theorems: Vec::new(),
         not_run,
         interrupted: s.interrupt.is_raised(),
         millis: start.elapsed().as_secs_f64() * 1e3,
     }
+}
+
+/// Whether the filter `f` selects the theorem: its name contains `f` (ignoring case).
+pub fn selects_theorem(t: &Theorem, f: &str) -> bool {
+    t.name.to_lowercase().contains(&f.to_lowercase())
+}
+
+/// Checks every theorem whose name contains `filter` (all without one), each with its
+/// consequence along the scenario, the theorems in parallel; `progress` is called with each
+/// theorem's name as it starts. Once `s.interrupt` is raised no further theorem starts.
+pub fn verify_theorems(
+    spec: &Spec,
+    filter: Option<&str>,
+    s: &Settings,
+    progress: &(dyn Fn(&str) + Sync),
+) -> Vec<TheoremReport> {
+    let chosen: Vec<usize> = (0..spec.theorems.len())
+        .filter(|&i| filter.is_none_or(|f| selects_theorem(&spec.theorems[i], f)))
+        .collect();
+    let per: Vec<Vec<TheoremReport>> = chosen
+        .par_iter()
+        .map(|&i| {
+            if s.interrupt.is_raised() {
+                return Vec::new();
+            }
+            progress(&format!("theorem {}", spec.theorems[i].name));
+            let mut r = theorem::verify_theorem(spec, i, s);
+            theorem::consequence(spec, i, &mut r, s);
+            r
+        })
+        .collect();
+    per.into_iter().flatten().collect()
 }
 
 /// Whether the verdict meets the claim's `expect`: `holds` needs `certified` (or `sampled`
@@ -311,17 +347,22 @@ pub fn check_claim(spec_text: &str, file: &str, index: usize) -> Result<String, 
 }
 
 /// For the CLI's `aftc verify`: verifies the claims of `spec` (those matching
-/// `claim_filter`, see [`verify_spec`]) with `settings`, calling `progress` with each
-/// claim's name before it runs. Returns the printed report (the table with details, or
-/// pretty JSON of [`SpecReport`] when `json`) and the report.
+/// `claim_filter`, see [`verify_spec`]) with `settings`, then, with `theorems`, its
+/// theorems (those whose name contains the filter, see [`verify_theorems`]), calling
+/// `progress` with each name before it runs. Returns the printed report (the table with
+/// details, or pretty JSON of [`SpecReport`] when `json`) and the report.
 pub fn run_cli(
     spec: &Spec,
-    claim_filter: Option<&str>,
+    (claim_filter, theorems): (Option<&str>, bool),
     json: bool,
     settings: &Settings,
     progress: &(dyn Fn(&str) + Sync),
 ) -> (String, SpecReport) {
-    let report = verify_spec(spec, claim_filter, settings, progress);
+    let mut report = verify_spec(spec, claim_filter, settings, progress);
+    if theorems && !report.interrupted {
+        report.theorems = verify_theorems(spec, claim_filter, settings, progress);
+        report.interrupted = settings.interrupt.is_raised();
+    }
     let text = if json {
         serde_json::to_string_pretty(&report).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
     } else {
@@ -333,7 +374,9 @@ pub fn run_cli(
 impl SpecReport {
     /// Whether every claim meets its expectation (never after an interruption).
     pub fn all_met(&self) -> bool {
-        !self.interrupted && self.claims.iter().all(meets)
+        !self.interrupted
+            && self.claims.iter().all(meets)
+            && self.theorems.iter().all(TheoremReport::meets)
     }
 
     /// The terminal table, then each claim's details.
@@ -352,6 +395,19 @@ impl SpecReport {
             self.claims.len(),
             self.millis
         );
+        if !self.theorems.is_empty() {
+            let met = self.theorems.iter().filter(|t| t.meets()).count();
+            let certified = self
+                .theorems
+                .iter()
+                .filter(|t| t.status == Status::Certified)
+                .count();
+            let _ = writeln!(
+                out,
+                "{met}/{} theorems meet their expectation, {certified} certified",
+                self.theorems.len()
+            );
+        }
         if self.interrupted {
             let _ = writeln!(
                 out,
@@ -362,6 +418,10 @@ impl SpecReport {
             );
         }
         out.push('\n');
+        for t in &self.theorems {
+            out.push_str(&t.table());
+            out.push('\n');
+        }
         for c in &self.claims {
             out.push_str(&c.details());
         }

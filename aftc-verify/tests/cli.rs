@@ -181,7 +181,10 @@ fn flags_that_do_not_apply_and_values_out_of_range_are_usage_errors() {
     let modes = "--mode `fast`: the spec's modes are aftc, traditional, corrected";
     usage_error(&["simulate", "--replay", "0x1", "--mode", "fast"], modes);
     usage_error(&["campaign", "--runs", "2", "--mode", "fast"], modes);
-    usage_error(&["verify", "--t-end", "5"], "--theorem1");
+    usage_error(
+        &["verify", "--theorem1"],
+        "unexpected argument '--theorem1'",
+    );
     usage_error(&["verify", "--claim", "no such claim"], "matches no claim");
     for (set, says) in [
         ("eps@9=1", "`9` is not a follower"),

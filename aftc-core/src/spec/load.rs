@@ -17,6 +17,7 @@ mod figures;
 mod fuzzy;
 mod items;
 mod params;
+mod theorems;
 
 use items::Item;
 
@@ -44,6 +45,7 @@ const TOP: &[&str] = &[
     "simulation",
     "figures",
     "claims",
+    "theorems",
 ];
 
 /// Keys of `[plant]`.
@@ -137,6 +139,7 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
     let requires = cx.requires(top.get("requires"))?;
     let mode_names: Vec<String> = modes.iter().map(|m| m.name.clone()).collect();
     let claims = cx.claims(top.get("claims"), &mode_names)?;
+    let theorems = cx.theorems(top.get("theorems"), &mode_names, &claims)?;
     let simulation = simulation(&cx, top.get("simulation"))?;
     let figures = figures::parse(top.get("figures"), &simulation.trace, &modes)?;
     let mut spec = Spec {
@@ -158,6 +161,7 @@ pub(super) fn load(source: Source) -> Result<Spec, SpecError> {
         modes,
         requires,
         claims,
+        theorems,
         simulation,
         figures,
         t,

@@ -18,6 +18,7 @@
 //! | `[simulation]` | `t_end`, `dt`, `output` (trace interval), `transient`, `trace` (per-robot columns) |
 //! | `[[figures]]` | figures of a report: `id`, `title`, `signals`, `robots`, `panels` (`robot`, `signal`, `plane`), `bounds`, `mode` or `sweep` |
 //! | `[[claims]]` | inequalities of the stability proof, with their domains (for the verifier) |
+//! | `[[theorems]]` | a Lyapunov function, its conclusion `dot(V) <= -C*V + D` and its proof as a chain of steps (see [`Theorem`]) |
 //!
 //! A signal is `name = "formula"` or `{ body = "…", eq = "17", domain = "(lo, hi)", bound = "(lo, hi)" }`:
 //! `domain` is where the formulas using it are defined (leaving it stops a simulation),
@@ -28,10 +29,12 @@ mod doc;
 mod error;
 mod load;
 mod scope;
+mod theorem;
 
 pub use doc::Formula;
 pub use error::{Source, SpecError, distance, suggest};
 pub use scope::Kind;
+pub use theorem::{LemmaUse, SignalBound, Step, StepRel, Theorem};
 
 use crate::expr::{Graph, Id, Sym, ast::Rel};
 use core::ops::Range;
@@ -78,6 +81,8 @@ pub struct Spec {
     pub requires: Vec<Require>,
     /// Claims of the stability proof.
     pub claims: Vec<Claim>,
+    /// Theorems of the stability proof, each with its proof as a chain of steps.
+    pub theorems: Vec<Theorem>,
     /// Defaults of a simulation run (`[simulation]`).
     pub simulation: SimDefaults,
     /// Figures of a report (`[[figures]]`).

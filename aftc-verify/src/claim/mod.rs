@@ -41,6 +41,7 @@ mod facts;
 pub mod falsify;
 pub mod frac;
 pub mod generalize;
+pub mod identity;
 pub mod inline;
 pub mod products;
 pub mod quad;

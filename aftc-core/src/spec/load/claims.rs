@@ -12,7 +12,7 @@ use crate::expr::parse::parse_expr;
 use crate::expr::{Id, Sym};
 
 /// A claim may name anything of the spec: the verifier inlines the spec's definitions.
-const CLAIM_KINDS: &[Kind] = &[
+pub(super) const CLAIM_KINDS: &[Kind] = &[
     Kind::Time,
     Kind::Param,
     Kind::PlantParam,
@@ -44,7 +44,7 @@ fn rel(f: Option<Field<'_>>) -> Result<Rel, SpecError> {
     }
 }
 
-fn expect(f: Option<Field<'_>>) -> Result<Expect, SpecError> {
+pub(super) fn expect(f: Option<Field<'_>>) -> Result<Expect, SpecError> {
     let Some(f) = f else {
         return Ok(Expect::Unknown);
     };
@@ -63,7 +63,7 @@ impl Cx<'_> {
     /// function of the language, not a user function, and not a name of the claim already.
     /// (It may take a parameter's name: the parameter then ranges over the variable's
     /// interval, and the claim holds for every value in it.)
-    fn local_name(
+    pub(super) fn local_name(
         &self,
         name: &str,
         span: &std::ops::Range<usize>,
@@ -102,7 +102,7 @@ impl Cx<'_> {
 
     /// The placeholder that `dot(e)` lowers to: a call the verifier replaces by the total
     /// time derivative of `e` along the closed loop.
-    fn dot_function(&mut self) -> crate::expr::FnId {
+    pub(super) fn dot_function(&mut self) -> crate::expr::FnId {
         if let Some((f, _)) = self.g.functions().find(|(_, f)| f.name == DOT) {
             return f;
         }
@@ -276,7 +276,7 @@ fn lets_of(c: &Result<Claim, SpecError>) -> Vec<(crate::expr::Sym, Id)> {
 impl Cx<'_> {
     /// A claim's `with = { v = "alpha_v" }`: spec names replaced by formulas in the derived
     /// claim (a proof step that assumes a virtual control is met).
-    fn with(
+    pub(super) fn with(
         &mut self,
         f: Option<Field<'_>>,
         locals: &[(String, Id)],
@@ -306,7 +306,7 @@ impl Cx<'_> {
     /// The definitions (`let`s, signals, outputs, reference signals) that the formula
     /// `text` names, into `out` (a formula that does not parse adds nothing: lowering it
     /// reports the error).
-    fn mentions_in(&self, text: &str, out: &mut Vec<Sym>) {
+    pub(super) fn mentions_in(&self, text: &str, out: &mut Vec<Sym>) {
         if let Ok(ast) = parse_expr(text) {
             self.mentions_of(&ast, out);
         }
@@ -328,7 +328,7 @@ impl Cx<'_> {
 
 /// The definitions the sides name (`side`), with those that the named `let`s name in turn
 /// (`lets`: each let and what its formula names), each once.
-fn closure(side: Vec<Sym>, lets: &[(Sym, Vec<Sym>)]) -> Vec<Sym> {
+pub(super) fn closure(side: Vec<Sym>, lets: &[(Sym, Vec<Sym>)]) -> Vec<Sym> {
     let mut out = side;
     let mut k = 0;
     while let Some(&s) = out.get(k) {

@@ -18,12 +18,10 @@ pub struct VerifyArgs {
     /// (it must match at least one claim).
     #[arg(long)]
     claim: Option<String>,
-    /// Also check Theorem 1's (60) on the instance, along the simulated reference run.
+    /// Also check the spec's `[[theorems]]` (those whose name contains `--claim`, if
+    /// given): each step of each proof, the joins, and the consequence along the scenario.
     #[arg(long)]
-    theorem1: bool,
-    /// Horizon of that run, seconds [default: 100]; with --theorem1 only.
-    #[arg(long, requires = "theorem1", allow_negative_numbers = true)]
-    t_end: Option<f64>,
+    theorems: bool,
     /// Each claim's budget of time and memory, e.g. `5s`, `500MB`, `10s, 2GB` [default:
     /// 20 s and 2000 MB]; a claim's own `budget` takes precedence. A claim that runs out
     /// ends inconclusive, naming the step.
@@ -33,10 +31,12 @@ pub struct VerifyArgs {
 
 /// A `--claim` that selects nothing is a usage error that lists the claims.
 fn check_claim(spec: &Spec, filter: &str) {
+    let theorem = |t| aftc_verify::verify::selects_theorem(t, filter);
     if spec
         .claims
         .iter()
         .any(|c| aftc_verify::verify::selects(c, filter))
+        || spec.theorems.iter().any(theorem)
     {
         return;
     }
@@ -54,7 +54,6 @@ fn check_claim(spec: &Spec, filter: &str) {
 
 /// `aftc verify`.
 pub fn verify_cmd(a: &VerifyArgs, stop: &Interrupt) -> miette::Result<End> {
-    checks::positive("verify", "t-end", a.t_end);
     let spec = load_spec(a.spec.as_deref())?;
     if let Some(f) = &a.claim {
         check_claim(&spec, f);
@@ -73,26 +72,19 @@ pub fn verify_cmd(a: &VerifyArgs, stop: &Interrupt) -> miette::Result<End> {
         ProgressStyle::with_template("{spinner} verifying {msg}")
             .map_err(|e| miette::miette!("{e}"))?,
     );
-    let (text, report) =
-        aftc_verify::verify::run_cli(&spec, a.claim.as_deref(), a.json, &settings, &|name| {
+    let (text, report) = aftc_verify::verify::run_cli(
+        &spec,
+        (a.claim.as_deref(), a.theorems),
+        a.json,
+        &settings,
+        &|name| {
             pb.set_message(name.to_string());
-        });
+        },
+    );
     pb.finish_and_clear();
     say!("{}", text.trim_end());
     if report.interrupted {
         return Ok(End::Interrupted);
-    }
-    if a.theorem1 {
-        let t_end = a.t_end.unwrap_or(100.0);
-        let r = aftc_verify::theorem::theorem1(&spec, t_end).map_err(|e| miette::miette!("{e}"))?;
-        say!(
-            "{}",
-            if a.json {
-                serde_json::to_string_pretty(&r).map_err(|e| miette::miette!("{e}"))?
-            } else {
-                r.table()
-            }
-        );
     }
     if report.all_met() {
         Ok(End::Completed)
