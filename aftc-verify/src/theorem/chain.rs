@@ -4,6 +4,7 @@
 //! that what is left of the step once they are applied holds.
 
 use crate::claim::domain::infinite_end;
+use crate::claim::inline::free_symbols;
 use aftc_core::expr::ast::Rel;
 use aftc_core::expr::{Graph, Id, Node, Sym};
 use aftc_core::spec::{Claim, LemmaUse, Spec, StepRel, Theorem};
@@ -121,6 +122,7 @@ struct Uses {
 fn lemma_checks(spec: &mut Spec, base: &Claim, uses: &[LemmaUse]) -> Uses {
     let mut checks = Vec::new();
     let mut sum = spec.graph.int(0);
+    let params: Vec<Sym> = spec.params.iter().map(|p| p.sym).collect();
     for u in uses {
         let c = spec.claims[u.claim].clone();
         let name = format!("({}) {}", c.eq, c.name);
@@ -143,7 +145,7 @@ fn lemma_checks(spec: &mut Spec, base: &Claim, uses: &[LemmaUse]) -> Uses {
             Rel::Ge | Rel::Gt => g.sub(lhs, rhs),
         };
         sum = g.add(sum, margin);
-        for (text, cond) in within(g, base, &c, &sigma) {
+        for (text, cond) in within((g, &params), base, &c, &sigma) {
             let label = format!("{name}{at_text}: {text}");
             checks.push((CheckKind::Within, label, Claim { text, ..cond }));
         }
@@ -163,9 +165,10 @@ fn inlined_sides(g: &mut Graph, c: &Claim) -> (Id, Id) {
 
 /// The conditions of claim `c`'s domain and assumptions at the point `sigma`, as claims
 /// over the theorem's domain (`base`), with their texts; those the theorem's domain states
-/// itself (the same variable with the same ends) are left out.
+/// itself (the same variable with the same ends) are left out (`params`: the spec's
+/// parameters).
 fn within(
-    g: &mut Graph,
+    (g, params): (&mut Graph, &[Sym]),
     base: &Claim,
     c: &Claim,
     sigma: &HashMap<Sym, Id>,
@@ -174,13 +177,22 @@ fn within(
     let mut push = |g: &mut Graph, l: Id, rel: Rel, r: Id| {
         let text = format!("{} {} {}", g.print(l), rel.symbol(), g.print(r));
         // Its own sides' definedness only: the steps check that of the theorem's `let`s.
-        let claim = Claim {
+        let mut claim = Claim {
             lhs: l,
             rel,
             rhs: r,
             mentions: Vec::new(),
             ..base.clone()
         };
+        // A condition on the domain's variables and parameters alone reads no `with` name
+        // and no `let`: checked without them (the closed loop's derivation is not needed).
+        let plain = free_symbols(g, &[l, r])
+            .iter()
+            .all(|s| params.contains(s) || base.domain.iter().any(|d| d.0 == *s));
+        if plain {
+            claim.with.clear();
+            claim.lets.clear();
+        }
         out.push((text, claim));
     };
     for (v, b) in &c.domain {
