@@ -843,7 +843,7 @@ fn confine(level: &Pair, x: &[f64], i: usize, (lo, hi): (f64, f64), cap: f64) ->
         let l = level.at(&y).0;
         if l.is_nan() { f64::INFINITY } else { l }
     };
-    if !(at(centre) <= cap) {
+    if at(centre) > cap {
         return (centre, centre);
     }
     let side = |end: f64, at: &mut dyn FnMut(f64) -> f64| {

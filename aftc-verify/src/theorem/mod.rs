@@ -173,14 +173,8 @@ pub fn verify_theorem(spec: &Spec, index: usize, s: &Settings) -> Vec<TheoremRep
     let insts = match instances(&aug, th, &checks) {
         Ok(i) => i,
         Err(e) => {
-            let none = vec![(Vec::new(), 0, Vec::new())];
-            return vec![report(
-                spec,
-                index,
-                &none[0],
-                failed_setup(&checks, &e),
-                start,
-            )];
+            let none: Instance = (Vec::new(), 0, Vec::new());
+            return vec![report(spec, index, &none, failed_setup(&checks, &e), start)];
         }
     };
     insts
