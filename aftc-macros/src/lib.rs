@@ -17,6 +17,9 @@
 //!   counterexample. The expansion calls `::aftc_verify::verify::check_claim`, a crate a
 //!   procedural macro cannot bring along: the calling crate depends on `aftc-verify` itself
 //!   (as a dev-dependency, for tests).
+//!   It adds one `#[test]` per `[[theorems]]` entry too (`theorem_<name>`), which calls
+//!   `aftc_verify::theorem::check_theorem`: the theorem's whole chain checked, failing
+//!   unless the verdict meets its `expect`.
 //!
 //! ```text
 //! aftc_macros::controller!("specs/li2023.toml");
@@ -77,7 +80,8 @@ pub fn controller(input: TokenStream) -> TokenStream {
 }
 
 /// A test name for claim `k` with equation number `eq`: `claim_44`, `claim_tanh_fact`, …
-fn test_name(eq: &str, k: usize, taken: &mut Vec<String>) -> proc_macro2::Ident {
+/// (`prefix` is `claim` or `theorem`).
+fn test_name(prefix: &str, eq: &str, k: usize, taken: &mut Vec<String>) -> proc_macro2::Ident {
     let mut base: String = eq
         .chars()
         .map(|c| {
@@ -88,8 +92,11 @@ fn test_name(eq: &str, k: usize, taken: &mut Vec<String>) -> proc_macro2::Ident 
             }
         })
         .collect();
+    while base.contains("__") {
+        base = base.replace("__", "_");
+    }
     base = base.trim_matches('_').to_string();
-    let mut name = format!("claim_{base}");
+    let mut name = format!("{prefix}_{base}");
     if taken.contains(&name) {
         name = format!("{name}_{k}");
     }
@@ -104,7 +111,7 @@ fn expand_certify(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> 
     let mut taken = Vec::new();
     let tests = spec.claims.iter().enumerate().map(|(k, c)| {
         let eq = c.eq.as_deref().unwrap_or("");
-        let name = test_name(eq, k, &mut taken);
+        let name = test_name("claim", eq, k, &mut taken);
         let doc = format!(" ({eq}) {}: `{}`", c.name, c.text);
         quote::quote! {
             #[doc = #doc]
@@ -117,7 +124,22 @@ fn expand_certify(lit: &LitStr) -> Result<proc_macro2::TokenStream, syn::Error> 
             }
         }
     });
-    Ok(quote::quote! { #(#tests)* })
+    let tests: Vec<proc_macro2::TokenStream> = tests.collect();
+    let theorems = spec.theorems.iter().enumerate().map(|(k, t)| {
+        let name = test_name("theorem", &t.name, k, &mut taken);
+        let doc = format!(" {}: `{}`, its whole proof checked", t.name, t.base.text);
+        quote::quote! {
+            #[doc = #doc]
+            #[test]
+            fn #name() {
+                match ::aftc_verify::theorem::check_theorem(include_str!(#abs), #file, #k) {
+                    Ok(report) => eprintln!("{report}"),
+                    Err(message) => panic!("{message}"),
+                }
+            }
+        }
+    });
+    Ok(quote::quote! { #(#tests)* #(#theorems)* })
 }
 
 /// Expands into one `#[test]` per claim of a spec file (see the crate docs).

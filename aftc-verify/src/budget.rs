@@ -214,17 +214,23 @@ pub fn seconds_left() -> f64 {
     })
 }
 
-/// The active budget with `fraction` of its time left (its memory as it is): the budget of
+/// The active budget with `fraction` of its time and steps left (its memory as it is): the budget of
 /// a first attempt that must leave time for a second. Outside any scope, unlimited time.
 pub fn share(fraction: f64) -> Budget {
-    let memory_mb = ACTIVE.with(|a| {
-        a.borrow()
-            .as_ref()
-            .map_or(f64::INFINITY, |a| a.budget.memory_mb)
+    let (memory_mb, steps_left) = ACTIVE.with(|a| {
+        a.borrow().as_ref().map_or((f64::INFINITY, u64::MAX), |a| {
+            (a.budget.memory_mb, a.steps.saturating_sub(a.used))
+        })
     });
     Budget {
         seconds: seconds_left() * fraction,
         memory_mb,
+        // Steps as time: a step budget (deterministic) is shared the same way.
+        steps: if steps_left == u64::MAX {
+            u64::MAX
+        } else {
+            (steps_left as f64 * fraction) as u64
+        },
     }
 }
 
