@@ -217,7 +217,7 @@ pub fn selects(c: &Claim, f: &str) -> bool {
     }
 }
 
-/// Verifies every claim that `filter` [selects](selects) (all without one), the claims in
+/// Verifies every claim that `filter` [`selects`] (all without one), the claims in
 /// parallel (rayon); `progress` is called with each claim's label as it starts.
 /// Once `s.interrupt` is raised no further claim starts.
 pub fn verify_spec(

@@ -66,6 +66,8 @@ const STEP_SLACK: u64 = 2_000;
 const HANG_FACTOR: u32 = 10;
 /// See [`HANG_FACTOR`].
 const HANG_SLACK: Duration = Duration::from_secs(60);
+/// A case's time limit, in multiples of its budget's seconds (see [`settings`]).
+const TIME_BACKSTOP: f64 = 4.0;
 /// The watchdog's default memory limit for the whole process, MiB.
 const MAX_RSS_MB: u64 = 3072;
 /// The budget of a case whose file and entry give none, seconds.
@@ -450,12 +452,15 @@ fn point_text(p: &Env) -> String {
 // ----------------------------------------------------------------------------------------
 // Running the verifier: the two functions that know its API.
 
-/// The verifier's settings for a case with a budget of `steps`: no limit of time (the
-/// verdicts do not depend on the machine's load; the watchdog guards against hangs).
-fn settings(steps: u64) -> Settings {
+/// The verifier's settings for a case with a budget of `steps` (the verdicts do not depend
+/// on the machine's load) and, as a backstop, [`TIME_BACKSTOP`] times its seconds: steps
+/// are budget checks, and a check that follows a step on a large polynomial can come
+/// seconds late (`(x1 + … + x6)^16` ran 400 s on 5 s of steps without it). A case the
+/// backstop ends is inconclusive, as it would be on its steps.
+fn settings(steps: u64, budget: Duration) -> Settings {
     Settings {
         budget: Budget {
-            seconds: f64::INFINITY,
+            seconds: budget.as_secs_f64() * TIME_BACKSTOP,
             steps,
             ..Budget::default()
         },
@@ -549,7 +554,7 @@ fn run(e: &Entry) -> Run {
         }
         Ok(spec) => {
             let ((reports, steps), _) = budget::scope(unlimited, || {
-                let r = verify_claim(&spec, 0, &settings(e.steps));
+                let r = verify_claim(&spec, 0, &settings(e.steps, e.budget));
                 (r, budget::steps_used())
             });
             let details: String = reports.iter().map(ClaimReport::details).collect();

@@ -17,6 +17,14 @@ use aftc_verify::verify::{SpecReport, expectation_met, verify_spec};
 aftc_macros::controller!("../aftc-core/specs/tee2009.toml");
 aftc_macros::controller!("../aftc-core/specs/kanayama1990.toml");
 aftc_macros::controller!("../aftc-core/specs/desai2001.toml");
+aftc_macros::controller!("../aftc-core/specs/bechlioulis2008.toml");
+aftc_macros::controller!("../aftc-core/specs/bechlioulis2014.toml");
+aftc_macros::controller!("../aftc-core/specs/ilchmann2002.toml");
+aftc_macros::controller!("../aftc-core/specs/jin2013.toml");
+aftc_macros::controller!("../aftc-core/specs/krstic1992.toml");
+aftc_macros::controller!("../aftc-core/specs/swaroop2000.toml");
+aftc_macros::controller!("../aftc-core/specs/tee2011.toml");
+aftc_macros::controller!("../aftc-core/specs/tee2012.toml");
 aftc_macros::controller!("specs/unicycle_chain.toml");
 aftc_macros::controller!("specs/pendulum.toml");
 
@@ -824,6 +832,14 @@ fn every_spec_file_of_the_repository_has_its_generated_code_compiled_here() {
         desai2001::FINGERPRINT,
         unicycle_chain::FINGERPRINT,
         pendulum::FINGERPRINT,
+        bechlioulis2008::FINGERPRINT,
+        bechlioulis2014::FINGERPRINT,
+        ilchmann2002::FINGERPRINT,
+        jin2013::FINGERPRINT,
+        krstic1992::FINGERPRINT,
+        swaroop2000::FINGERPRINT,
+        tee2011::FINGERPRINT,
+        tee2012::FINGERPRINT,
     ];
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut seen = 0;

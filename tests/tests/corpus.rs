@@ -67,21 +67,6 @@ const GAPS: &[(&str, &str, &str)] = &[
     ),
     (
         "jin2013",
-        "first step: dV1/dt along the plant",
-        "inconclusive",
-    ),
-    (
-        "jin2013",
-        "first step with the virtual control met (x2 = alpha1)",
-        "inconclusive",
-    ),
-    (
-        "jin2013",
-        "second step: dV2/dt along the closed loop",
-        "inconclusive",
-    ),
-    (
-        "jin2013",
         "exponential rate: dV2/dt <= -2 min(kap_1, kap_2) V2",
         "inconclusive",
     ),
@@ -92,23 +77,12 @@ const GAPS: &[(&str, &str, &str)] = &[
     ),
     (
         "jin2013",
-        "tan-type barrier >= quadratic: (k^2/pi) tan(pi z^2/(2k^2)) >= z^2/2",
-        "inconclusive",
-    ),
-    (
-        "jin2013",
         "tan-type barrier <= (z^2/2) sec^2(pi z^2/(2k^2))",
         "inconclusive",
     ),
-    ("jin2013", "tan(th) >= th on [0, pi/2)", "certified-except"),
     (
         "swaroop2000",
         "main inequality: dV/dt <= -(K1-1) S1^2 - (K2-1/2) S2^2 - (1/tau - 1/2 - M^2/2) y^2 + 1/2",
-        "inconclusive",
-    ),
-    (
-        "tee2011",
-        "first step: dV1/dt along the plant, as derived",
         "inconclusive",
     ),
     (
@@ -178,7 +152,7 @@ fn simulates(name: &str, generated: &(dyn Model + Sync)) {
 /// What a verdict says against the claim's truth (its `expect`): `None` when it meets it.
 fn miss(r: &ClaimReport) -> Option<&'static str> {
     let st = r.verdict.status;
-    match (r.expect.as_str(), st) {
+    match (r.expect.name(), st) {
         ("holds", Status::Falsified) => Some("wrong-falsified"),
         ("fails", Status::Certified | Status::CertifiedExcept) => Some("unsound"),
         _ if expectation_met(r).is_ok() => None,
@@ -193,7 +167,9 @@ fn claims_meet_their_truth(name: &str) {
     let spec = corpus_spec(name);
     let settings = aftc_verify::claim::Settings {
         budget: Budget {
-            seconds: 600.0,
+            // A backstop: a budget check after a step on a large polynomial can come late,
+            // and a claim the time ends is inconclusive, as it would be on its steps.
+            seconds: 60.0,
             steps: STEPS,
             ..Budget::default()
         },
@@ -210,7 +186,9 @@ fn claims_meet_their_truth(name: &str) {
         // One row of the corpus' status table (`--nocapture` shows them).
         println!(
             "| {name} | {} | {} | {found} | {:.0} |",
-            r.name, r.expect, r.millis
+            r.name,
+            r.expect.name(),
+            r.millis
         );
         match (miss(r), gap) {
             (Some(m @ ("unsound" | "wrong-falsified")), _) => {
@@ -219,7 +197,7 @@ fn claims_meet_their_truth(name: &str) {
             (Some(m), None) => wrong.push(format!(
                 "{m} (not in GAPS): `{}` expects {}, found {found}\n{}",
                 r.name,
-                r.expect,
+                r.expect.name(),
                 r.details()
             )),
             (Some(_), Some(listed)) if listed != found => wrong.push(format!(
