@@ -9,6 +9,14 @@ aftc_macros::controller!("../aftc-core/specs/li2023.toml");
 aftc_macros::controller!("../aftc-core/specs/kanayama1990.toml");
 aftc_macros::controller!("../aftc-core/specs/tee2009.toml");
 aftc_macros::controller!("../aftc-core/specs/desai2001.toml");
+aftc_macros::controller!("../aftc-core/specs/bechlioulis2008.toml");
+aftc_macros::controller!("../aftc-core/specs/bechlioulis2014.toml");
+aftc_macros::controller!("../aftc-core/specs/ilchmann2002.toml");
+aftc_macros::controller!("../aftc-core/specs/jin2013.toml");
+aftc_macros::controller!("../aftc-core/specs/krstic1992.toml");
+aftc_macros::controller!("../aftc-core/specs/swaroop2000.toml");
+aftc_macros::controller!("../aftc-core/specs/tee2011.toml");
+aftc_macros::controller!("../aftc-core/specs/tee2012.toml");
 
 /// A boxed generated model.
 type Make = fn() -> Box<dyn Model + Sync>;
@@ -23,6 +31,24 @@ const GENERATED: &[(&str, u64, Make)] = &[
     ("desai2001", desai2001::FINGERPRINT, || {
         Box::new(desai2001::Model)
     }),
+    ("bechlioulis2008", bechlioulis2008::FINGERPRINT, || {
+        Box::new(bechlioulis2008::Model)
+    }),
+    ("bechlioulis2014", bechlioulis2014::FINGERPRINT, || {
+        Box::new(bechlioulis2014::Model)
+    }),
+    ("ilchmann2002", ilchmann2002::FINGERPRINT, || {
+        Box::new(ilchmann2002::Model)
+    }),
+    ("jin2013", jin2013::FINGERPRINT, || Box::new(jin2013::Model)),
+    ("krstic1992", krstic1992::FINGERPRINT, || {
+        Box::new(krstic1992::Model)
+    }),
+    ("swaroop2000", swaroop2000::FINGERPRINT, || {
+        Box::new(swaroop2000::Model)
+    }),
+    ("tee2011", tee2011::FINGERPRINT, || Box::new(tee2011::Model)),
+    ("tee2012", tee2012::FINGERPRINT, || Box::new(tee2012::Model)),
 ];
 
 /// The names of the specs whose generated code is compiled into this crate.
