@@ -241,6 +241,16 @@ impl Cx<'_> {
         self.mentions_in(&lt, &mut mentions);
         self.mentions_in(&rt, &mut mentions);
         let with = self.with(cf.get("with"), locals)?;
+        if let (Some(wf), Some((s, _))) = (
+            cf.get("with"),
+            with.iter().find(|w| domain.iter().any(|d| d.0 == w.0)),
+        ) {
+            return Err(wf.error(format!(
+                "`with` replaces `{}`, a variable of the claim's domain: the claim would be \
+                 over a variable it no longer has; give it a domain or a `with` value, not both",
+                self.g.name(*s)
+            )));
+        }
         let r = rel(cf.get("rel"))?;
         let mut assume = Vec::new();
         if let Some(af) = cf.get("assume") {
